@@ -1,0 +1,137 @@
+"""The one place where files are written.
+
+Every file goes through :func:`atomic_write_bytes` (temporary file in the same
+directory, fsync, rename), so a crash leaves either the old or the new file,
+never a torn one.  Binary artefacts that must be verified on load (checkpoints,
+Q-tables, primitive caches) use the *checked* container: a one-line JSON header
+carrying the format name, version, payload length and SHA-256, followed by the
+payload bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from snake_bullet.errors import CorruptFileError
+
+_MAGIC = "snake-bullet"
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically: temp file, fsync, rename, fsync dir."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    dir_fd = os.open(target.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+    return target
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Atomic UTF-8 text write (see :func:`atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def write_checked(
+    path: str | os.PathLike[str], payload: bytes, *, kind: str, version: int
+) -> Path:
+    """Write ``payload`` in the checked container with a SHA-256 header."""
+    header = {
+        "magic": _MAGIC,
+        "kind": kind,
+        "version": version,
+        "length": len(payload),
+        "sha256": hashlib.sha256(payload).hexdigest(),
+    }
+    line = json.dumps(header, sort_keys=True).encode("ascii") + b"\n"
+    return atomic_write_bytes(path, line + payload)
+
+
+def read_checked(path: str | os.PathLike[str], *, kind: str, version: int) -> bytes:
+    """Read and verify a checked container; raise :class:`CorruptFileError` on any mismatch."""
+    source = Path(path)
+    raw = source.read_bytes()
+    newline = raw.find(b"\n")
+    try:
+        if newline < 0:
+            raise ValueError("no header line")
+        header = json.loads(raw[:newline].decode("ascii"))
+        if not isinstance(header, dict) or header.get("magic") != _MAGIC:
+            raise ValueError("not a snake-bullet file")
+    except ValueError as exc:
+        raise CorruptFileError(f"{source}: unreadable header ({exc})") from None
+    if header.get("kind") != kind:
+        raise CorruptFileError(f"{source}: expected a {kind!r} file, got {header.get('kind')!r}")
+    if header.get("version") != version:
+        raise CorruptFileError(
+            f"{source}: expected format version {version}, got {header.get('version')!r}"
+        )
+    payload = raw[newline + 1 :]
+    if len(payload) != header.get("length"):
+        raise CorruptFileError(
+            f"{source}: truncated, expected {header.get('length')} payload bytes, "
+            f"got {len(payload)}"
+        )
+    if hashlib.sha256(payload).hexdigest() != header.get("sha256"):
+        raise CorruptFileError(f"{source}: checksum mismatch (file is corrupted)")
+    return payload
+
+
+def arrays_to_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
+    """Serialise named arrays as an uncompressed ``.npz`` in memory (no pickle)."""
+    buffer = io.BytesIO()
+    np.savez(buffer, **dict(arrays))
+    return buffer.getvalue()
+
+
+def arrays_from_bytes(payload: bytes) -> dict[str, np.ndarray]:
+    """Inverse of :func:`arrays_to_bytes`; refuses pickled objects."""
+    with np.load(io.BytesIO(payload), allow_pickle=False) as data:
+        return {name: data[name] for name in data.files}
+
+
+def write_checked_arrays(
+    path: str | os.PathLike[str],
+    arrays: Mapping[str, np.ndarray],
+    *,
+    kind: str,
+    version: int,
+    meta: Mapping[str, Any] | None = None,
+) -> Path:
+    """Checked container holding named arrays plus a JSON ``meta`` dict."""
+    payload = dict(arrays)
+    payload["__meta__"] = np.frombuffer(
+        json.dumps(dict(meta or {}), sort_keys=True).encode("utf-8"), dtype=np.uint8
+    )
+    return write_checked(path, arrays_to_bytes(payload), kind=kind, version=version)
+
+
+def read_checked_arrays(
+    path: str | os.PathLike[str], *, kind: str, version: int
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Inverse of :func:`write_checked_arrays`: ``(arrays, meta)``."""
+    arrays = arrays_from_bytes(read_checked(path, kind=kind, version=version))
+    meta_raw = arrays.pop("__meta__", np.zeros(0, dtype=np.uint8))
+    meta = json.loads(meta_raw.tobytes().decode("utf-8") or "{}")
+    return arrays, meta
