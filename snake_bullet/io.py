@@ -53,9 +53,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def write_checked(
-    path: str | os.PathLike[str], payload: bytes, *, kind: str, version: int
-) -> Path:
+def write_checked(path: str | os.PathLike[str], payload: bytes, *, kind: str, version: int) -> Path:
     """Write ``payload`` in the checked container with a SHA-256 header."""
     header = {
         "magic": _MAGIC,

@@ -158,7 +158,5 @@ def parse_action_string(text: str, actions: Sequence[int] = (-5, 5)) -> list[int
         raise ConfigError(expected("action set for +/- strings", "exactly two actions", actions))
     bad = sorted({ch for ch in text if ch not in "+-"})
     if bad:
-        raise ConfigError(
-            expected("action string", "only '+' and '-' characters", "".join(bad))
-        )
+        raise ConfigError(expected("action string", "only '+' and '-' characters", "".join(bad)))
     return [1 if ch == "+" else 0 for ch in text]

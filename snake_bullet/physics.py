@@ -1,0 +1,118 @@
+"""Physical parameters of a simulation, validated once, hashed by the primitive cache.
+
+Defaults come from the convergence study in ``docs/physics.md``: the
+rotation-invariant ``coulomb`` friction at μ_t/μ_l = 0.2/20 (ratio 100; PHYSICS.md §6:
+ratio 10 makes the paper's task unlearnable, and the coefficients are scaled up so
+the body comes to rest within each step), 240 Hz, 10 solver iterations,
+and a 0.3 s cosine move followed by a 0.2 s hold in each 0.5 s control step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from snake_bullet.errors import ConfigError, expected
+
+FRICTION_MODELS = ("coulomb", "native")
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Everything that changes the motion of the snake for a given URDF."""
+
+    #: ``coulomb``: explicit per-link anisotropic Coulomb forces in each link's own
+    #: frame (rotation invariant, the default); ``native``: PyBullet's
+    #: ``anisotropicFriction`` (depends on world heading, PHYSICS.md §1).
+    friction: str = "coulomb"
+    #: Friction coefficient along the link axis.
+    mu_tangential: float = 0.2
+    #: Friction coefficient across the link axis (must exceed the tangential one).
+    mu_lateral: float = 20.0
+    #: Physics rate (substeps per second).
+    hz: float = 240.0
+    #: Constraint-solver iterations per substep.
+    solver_iterations: int = 10
+    #: Control step (s): one head action per step.
+    control_dt: float = 0.5
+    #: Duration of the smooth move to the new target; the joints hold for the rest.
+    move_duration: float = 0.3
+    #: Settling time after a reset, joints held, before the first step (s).
+    settle_duration: float = 0.1
+    #: Gravity (m/s²).
+    gravity: float = 9.81
+    #: PyBullet POSITION_CONTROL gains for the PD joint servo.
+    position_gain: float = 1.0
+    velocity_gain: float = 1.0
+    #: Stiction time constant of the ``coulomb`` model (s): below the Coulomb cap the
+    #: force cancels a link's sliding velocity over this time.  A physical constant,
+    #: not a number of substeps, so the friction law does not change with ``hz``.
+    coulomb_time_constant: float = 1.0 / 120.0
+
+    def __post_init__(self) -> None:
+        if self.friction not in FRICTION_MODELS:
+            raise ConfigError(expected("friction", f"one of {FRICTION_MODELS}", self.friction))
+        for name in (
+            "mu_tangential",
+            "mu_lateral",
+            "hz",
+            "control_dt",
+            "move_duration",
+            "gravity",
+            "position_gain",
+            "coulomb_time_constant",
+        ):
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or value <= 0
+            ):
+                raise ConfigError(expected(name, "a finite number > 0", value))
+        for name in ("settle_duration", "velocity_gain"):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+                raise ConfigError(expected(name, "a finite number >= 0", value))
+        if (
+            isinstance(self.solver_iterations, bool)
+            or not isinstance(self.solver_iterations, int)
+            or self.solver_iterations < 1
+        ):
+            raise ConfigError(
+                expected("solver_iterations", "an integer >= 1", self.solver_iterations)
+            )
+        if self.mu_lateral <= self.mu_tangential:
+            raise ConfigError(
+                expected("mu_lateral", f"> mu_tangential = {self.mu_tangential}", self.mu_lateral)
+            )
+        if self.move_duration > self.control_dt:
+            raise ConfigError(
+                expected(
+                    "move_duration", f"<= control_dt = {self.control_dt} s", self.move_duration
+                )
+            )
+        if self.coulomb_time_constant < self.dt:
+            raise ConfigError(
+                expected(
+                    "coulomb_time_constant",
+                    f">= one substep ({self.dt:g} s) for a stable explicit force",
+                    self.coulomb_time_constant,
+                )
+            )
+        if self.substeps_per_control < 1:
+            raise ConfigError(
+                expected("hz", f">= {1 / self.control_dt:g} (one substep per step)", self.hz)
+            )
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.hz
+
+    @property
+    def substeps_per_control(self) -> int:
+        return round(self.control_dt * self.hz)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)

@@ -1,0 +1,231 @@
+"""``World``: one PyBullet DIRECT client holding a ground plane and one snake.
+
+The world knows physics only: reset, one control step towards joint targets,
+and pose queries.  It owns its ``BulletClient`` and closes it deterministically
+(``close()`` or ``with``), so many worlds can live side by side in one process.
+
+Pose convention: the head pose ``(x, y, yaw)`` is the centre of ``link_0`` and
+the direction the head points; with a straight shape the body trails behind
+the head along ``yaw + π``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from types import TracebackType
+
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from snake_bullet.errors import ConfigError, expected
+from snake_bullet.friction import make_friction
+from snake_bullet.generator import urdf_text, validate_units
+from snake_bullet.physics import PhysicsConfig
+from snake_bullet.trajectory import cosine_profile
+from snake_bullet.unit import UnitSpec
+
+Pose = tuple[float, float, float]
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence Bullet's C-level warnings, which would corrupt ``--json`` output on stdout."""
+    try:
+        fd = os.dup(1)
+    except OSError:  # pragma: no cover - no stdout at all
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            try:
+                yield
+            finally:
+                os.dup2(fd, 1)
+    finally:
+        os.close(fd)
+
+
+def _yaw_of(quaternion: Sequence[float]) -> float:
+    qx, qy, qz, qw = quaternion
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+class World:
+    """A flat ground and one N-unit snake, advanced one control step at a time."""
+
+    def __init__(
+        self,
+        units: int,
+        spec: UnitSpec | None = None,
+        physics: PhysicsConfig | None = None,
+        pose: Pose = (0.0, 0.0, 0.0),
+        shape_deg: Sequence[float] | None = None,
+    ) -> None:
+        self.units = validate_units(units)
+        self.spec = spec if spec is not None else UnitSpec()
+        self.physics = physics if physics is not None else PhysicsConfig()
+        self._client: BulletClient | None = None
+        with _quiet_stdout():  # connect() prints 'argv[0]=' on the C stdout
+            self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        try:
+            self._build()
+            self.reset(pose, shape_deg)
+        except BaseException:
+            self.close()
+            raise
+
+    # -- lifecycle -----------------------------------------------------------------
+    def _build(self) -> None:
+        client = self.client
+        p = self.physics
+        client.resetSimulation()
+        client.setGravity(0.0, 0.0, -p.gravity)
+        client.setTimeStep(p.dt)
+        client.setPhysicsEngineParameter(
+            numSolverIterations=p.solver_iterations, numSubSteps=0, deterministicOverlappingPairs=1
+        )
+        self.plane = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
+        text = urdf_text(self.spec, self.units)
+        with tempfile.TemporaryDirectory(prefix="snake_bullet_") as tmp:
+            path = Path(tmp) / f"snake_{self.units}.urdf"
+            path.write_text(text, encoding="utf-8")
+            with _quiet_stdout():
+                self.body = client.loadURDF(str(path), [0.0, 0.0, self.spec.radius])
+        self._joints = list(range(client.getNumJoints(self.body)))
+        if len(self._joints) != self.units:
+            raise ConfigError(expected("loaded joint count", str(self.units), len(self._joints)))
+        masses = [client.getDynamicsInfo(self.body, link)[0] for link in range(-1, self.units)]
+        # The servo is the only actuator: switch off PyBullet's default velocity motors.
+        client.setJointMotorControlArray(
+            self.body, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * self.units
+        )
+        self._friction = make_friction(p)
+        self._friction.configure(client, self.body, self.plane, self.units + 1, masses)
+        self._profile = cosine_profile(p.substeps_per_control, p.dt, p.move_duration)
+        self._step = client.stepSimulation
+        self._motor = client.setJointMotorControlArray
+        self._targets = [0.0] * self.units
+
+    @property
+    def client(self) -> BulletClient:
+        if self._client is None:
+            raise ConfigError("this World is closed")
+        return self._client
+
+    def close(self) -> None:
+        """Disconnect the physics client; idempotent."""
+        client, self._client = self._client, None
+        if client is not None:
+            with contextlib.suppress(pybullet.error):
+                client.disconnect()
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # -- state ---------------------------------------------------------------------
+    def reset(self, pose: Pose = (0.0, 0.0, 0.0), shape_deg: Sequence[float] | None = None) -> None:
+        """Place the head at ``pose`` in the given shape, at rest, and let it settle."""
+        x, y, yaw = (float(v) for v in pose)
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise ConfigError(expected("pose", "finite (x, y, yaw)", pose))
+        shape = [0.0] * self.units if shape_deg is None else [float(a) for a in shape_deg]
+        if len(shape) != self.units:
+            raise ConfigError(expected("shape", f"{self.units} joint angles", len(shape)))
+        limit = self.spec.joint_limit_deg
+        if any(abs(a) > limit for a in shape):
+            raise ConfigError(expected("shape", f"angles within ±{limit:g}°", shape))
+        client = self.client
+        # The base position PyBullet takes is the inertial frame: the link centre.
+        centre = (x, y, self.spec.radius)
+        orientation = client.getQuaternionFromEuler((0.0, 0.0, yaw))
+        client.resetBasePositionAndOrientation(self.body, centre, orientation)
+        client.resetBaseVelocity(self.body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        for joint, angle in zip(self._joints, shape, strict=True):
+            client.resetJointState(self.body, joint, math.radians(angle), 0.0)
+        self._targets = [math.radians(a) for a in shape]
+        self._hold(round(self.physics.settle_duration * self.physics.hz))
+
+    def _command(self, positions: list[float], velocities: list[float]) -> None:
+        p = self.physics
+        self._motor(
+            self.body,
+            self._joints,
+            pybullet.POSITION_CONTROL,
+            targetPositions=positions,
+            targetVelocities=velocities,
+            forces=[self.spec.effort] * self.units,
+            positionGains=[p.position_gain] * self.units,
+            velocityGains=[p.velocity_gain] * self.units,
+        )
+
+    def _hold(self, substeps: int) -> None:
+        zero = [0.0] * self.units
+        for _ in range(substeps):
+            self._command(self._targets, zero)
+            self._friction.apply()
+            self._step()
+
+    def step(self, targets_deg: Sequence[float]) -> None:
+        """One control step: move every joint smoothly to its target, then hold."""
+        if len(targets_deg) != self.units:
+            raise ConfigError(expected("targets", f"{self.units} joint angles", len(targets_deg)))
+        start = self._targets
+        goal = [math.radians(float(a)) for a in targets_deg]
+        delta = [g - s for g, s in zip(goal, start, strict=True)]
+        command, apply_friction, step = self._command, self._friction.apply, self._step
+        for s, rate in self._profile:
+            command(
+                [a + d * s for a, d in zip(start, delta, strict=True)], [d * rate for d in delta]
+            )
+            apply_friction()
+            step()
+        self._targets = goal
+
+    # -- queries -------------------------------------------------------------------
+    def head_pose(self) -> Pose:
+        position, orientation = self.client.getBasePositionAndOrientation(self.body)
+        return float(position[0]), float(position[1]), _yaw_of(orientation)
+
+    def joint_angles_deg(self) -> list[float]:
+        states = self.client.getJointStates(self.body, self._joints)
+        return [math.degrees(s[0]) for s in states]
+
+    def link_poses(self) -> list[Pose]:
+        """Centre and heading of every link, head first."""
+        poses = [self.head_pose()]
+        for state in self.client.getLinkStates(self.body, self._joints):
+            poses.append((float(state[0][0]), float(state[0][1]), _yaw_of(state[1])))
+        return poses
+
+    def max_link_speed(self) -> float:
+        """Fastest link-centre speed (m/s); ~0 when the body has come to rest."""
+        client = self.client
+        speeds = [math.hypot(*client.getBaseVelocity(self.body)[0][:2])]
+        for state in client.getLinkStates(self.body, self._joints, computeLinkVelocity=1):
+            speeds.append(math.hypot(*state[6][:2]))
+        return max(speeds)
+
+    def max_roll_pitch_deg(self) -> float:
+        """Largest out-of-plane tilt of any link: the snake must stay flat on the ground."""
+        client = self.client
+        orientations = [client.getBasePositionAndOrientation(self.body)[1]]
+        orientations += [s[1] for s in client.getLinkStates(self.body, self._joints)]
+        tilt = 0.0
+        for q in orientations:
+            roll, pitch, _ = client.getEulerFromQuaternion(q)
+            tilt = max(tilt, abs(math.degrees(roll)), abs(math.degrees(pitch)))
+        return tilt

@@ -1,0 +1,362 @@
+"""Exact aliasing check: does the learner's observation determine the dynamical state?
+
+The proposed learner observes only the head-angle bin and its last ``P`` actions.
+The paper argues that with propagation of motion this is Markov once ``P >= N-1``:
+the last ``N-1`` head actions *are* the pending register, and from a straight
+start they also fix every joint angle.  This module checks that claim by exhaustive
+enumeration, with no physics.
+
+The "state" whose uniqueness we test is the full :class:`PropagationState`
+(angles *and* pending changes): two states with equal angles but different
+pending changes diverge at the next step, so an observation that cannot tell
+them apart is not Markov.  :func:`markov_details` also reports the weaker
+angles-only count.
+
+The history at trial start is empty and grows to length ``P``; a history of
+length ``k < P`` is its own observation (the encoder's sentinel code
+``sum_{j<k} A^j + value``), so early steps are never confused with later ones.
+Because observations depend on the history, not only the state, the search runs
+over ``(state, last min(t, P) actions)`` pairs; truncation to ``P`` keeps it finite.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections import Counter, deque
+from collections.abc import Iterable, Sequence
+from itertools import product
+
+import numpy as np
+
+from snake_bullet.errors import ConfigError, expected
+from snake_bullet.propagation import PropagationState, ShapeGraph, within_limit
+
+ACTIONS = (-5, 5)
+LIMIT_DEG = 25
+#: Enumerate every in-limit grid start up to this many shapes, sample above it.
+MAX_EXHAUSTIVE_STARTS = 20_000
+DEFAULT_SAMPLES = 64
+
+
+def _check_int(name: str, value: object, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ConfigError(expected(name, f"an integer >= {minimum}", value))
+    return int(value)
+
+
+def angle_bin(theta_deg: float, bin_deg: float, limit_deg: float = LIMIT_DEG) -> int:
+    """Index of the angle region holding ``theta_deg``.
+
+    Regions have width ``bin_deg`` starting at ``-limit``; each is half-open
+    ``[lo, hi)`` except the last, which is closed ``[lo, limit]`` (the
+    ``numpy.histogram`` convention), so the limit itself is in range.  When
+    ``bin_deg`` does not divide ``2*limit`` the last region is narrower and ends
+    at the limit.  Consequence on the 5° grid with ±25°: 10° regions are
+    {-25,-20} {-15,-10} {-5,0} {5,10} {15,20,25}, and 5° regions put 20° and 25°
+    together in the top region; only a region narrower than the 5° action step
+    (e.g. 1°) isolates every grid angle.
+    """
+    if isinstance(bin_deg, bool) or not isinstance(bin_deg, int | float) or not bin_deg > 0:
+        raise ConfigError(expected("angle bin width (deg)", "a number > 0", bin_deg))
+    if not -limit_deg <= theta_deg <= limit_deg:
+        raise ConfigError(expected("joint angle (deg)", f"within ±{limit_deg}", theta_deg))
+    count = max(1, math.ceil(2 * limit_deg / bin_deg))
+    return min(int((theta_deg + limit_deg) // bin_deg), count - 1)
+
+
+def _history_codes(past: int, n_actions: int) -> tuple[list[int], int]:
+    """Sentinel offsets ``sum_{j<k} A^j`` for k = 0..P, and the full-history modulus A^P."""
+    offsets = [0]
+    for k in range(past):
+        offsets.append(offsets[-1] + n_actions**k)
+    return offsets, n_actions**past
+
+
+def _reach(graph: ShapeGraph, roots: Iterable[int], past: int) -> set[tuple[int, int, int]]:
+    """Every reachable ``(state id, history length k, history value)``, breadth-first.
+
+    The value packs the last ``k`` action indices newest first as base-``A``
+    digits (digit 0 = newest), so appending an action and dropping the oldest is
+    one multiply-add and a modulo.
+    """
+    n_actions = len(graph.actions)
+    _, full = _history_codes(past, n_actions)
+    seen: set[tuple[int, int, int]] = set()
+    frontier: deque[tuple[int, int, int]] = deque()
+    for root in roots:
+        node = (root, 0, 0)
+        if node not in seen:
+            seen.add(node)
+            frontier.append(node)
+    while frontier:
+        state, k, value = frontier.popleft()
+        row = graph.successors(state)
+        grow = k < past
+        nk = k + 1 if grow else k
+        for action, succ in enumerate(row):
+            if succ < 0:
+                continue
+            nv = action + n_actions * value
+            if not grow:
+                nv %= full
+            node = (succ, nk, nv)
+            if node not in seen:
+                seen.add(node)
+                frontier.append(node)
+    return seen
+
+
+def _decode(k: int, value: int, n_actions: int) -> tuple[int, ...]:
+    digits = []
+    for _ in range(k):
+        value, digit = divmod(value, n_actions)
+        digits.append(digit)
+    return tuple(digits)
+
+
+def enumerate_histories(
+    units: int,
+    past: int,
+    actions: Sequence[int] = ACTIONS,
+    limit_deg: int = LIMIT_DEG,
+    initial: Sequence[int] | None = None,
+) -> list[tuple[PropagationState, tuple[int, ...]]]:
+    """Every reachable ``(state, history)``; the history is action indices, newest first.
+
+    The observation of a pair is ``(angle_bin(state.angles[0]), history)``.
+    """
+    units = _check_int("units", units, 1)
+    past = _check_int("past", past, 0)
+    shape = (0,) * units if initial is None else tuple(initial)
+    if len(shape) != units:
+        raise ConfigError(expected("initial shape length", f"{units} angles", shape))
+    graph = ShapeGraph(shape, actions, limit_deg)
+    n_actions = len(graph.actions)
+    return [
+        (graph.states[s], _decode(k, v, n_actions))
+        for s, k, v in sorted(_reach(graph, [graph.root], past))
+    ]
+
+
+def _starts(
+    units: int, initial: str, rng: np.random.Generator | None, samples: int, limit_deg: int
+) -> list[tuple[int, ...]]:
+    if initial == "straight":
+        return [(0,) * units]
+    if initial != "random":
+        raise ConfigError(expected("initial shape", "'straight' or 'random'", initial))
+    step = math.gcd(*ACTIONS)
+    grid = range(-limit_deg - (-limit_deg % step), limit_deg + 1, step)
+    grid = [a for a in grid if -limit_deg <= a <= limit_deg]
+    if len(grid) ** units <= MAX_EXHAUSTIVE_STARTS:
+        return list(product(grid, repeat=units))
+    gen = rng if rng is not None else np.random.default_rng(0)
+    picks = gen.integers(0, len(grid), size=(samples, units))
+    return sorted({tuple(grid[i] for i in row) for row in picks})
+
+
+def _bins(theta: np.ndarray, bin_deg: float, limit_deg: int) -> np.ndarray:
+    """Vectorised :func:`angle_bin` (inputs already within the limit)."""
+    count = max(1, math.ceil(2 * limit_deg / bin_deg))
+    return np.minimum((theta + limit_deg) // bin_deg, count - 1).astype(np.int64)
+
+
+def _count_python(
+    starts: Sequence[Sequence[int]], past: int, bin_deg: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Reference engine: per-observation state and angle-shape counts via :func:`_reach`."""
+    graph = ShapeGraph(starts[0], ACTIONS, LIMIT_DEG)
+    roots = [graph.intern(PropagationState.initial(s)) for s in starts]
+    nodes = _reach(graph, roots, past)
+    offsets, full = _history_codes(past, len(ACTIONS))
+    codes = offsets[-1] + full
+    states: Counter[int] = Counter()
+    shapes: dict[int, set[tuple[int, ...]]] = {}
+    for s, k, v in nodes:
+        angles = graph.states[s].angles
+        obs = angle_bin(angles[0], bin_deg, LIMIT_DEG) * codes + offsets[k] + v
+        states[obs] += 1  # nodes are distinct (state, history) pairs
+        shapes.setdefault(obs, set()).add(angles)
+    keys = sorted(states)
+    return (
+        np.array([states[o] for o in keys], dtype=np.int64),
+        np.array([len(shapes[o]) for o in keys], dtype=np.int64),
+        len(nodes),
+    )
+
+
+def _count_numpy(
+    starts: Sequence[Sequence[int]], past: int, bin_deg: float
+) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """Layered, vectorised version of :func:`_count_python` (None if keys overflow int64).
+
+    Layers ``t < P`` need no de-duplication: their history is the whole trial, so
+    equal histories from distinct starts end in distinct states.  From ``t = P``
+    on, nodes are keyed ``(angles, pending entries older than P, history)`` -- the
+    newer pending entries equal the history -- and de-duplicated against all
+    earlier full-history nodes until no new one appears.
+    """
+    units = len(starts[0])
+    n_actions = len(ACTIONS)
+    step = math.gcd(*ACTIONS, *(a for s in starts for a in s))
+    lo = -(LIMIT_DEG // step) * step
+    base = 2 * (LIMIT_DEG // step) + 1
+    pend_base = 2 * max(abs(a) for a in ACTIONS) // step + 1
+    older = max(0, units - 1 - past)
+    offsets, full = _history_codes(past, n_actions)
+    codes = offsets[-1] + full
+    n_bins = max(1, math.ceil(2 * LIMIT_DEG / bin_deg))
+    if (base**units * pend_base**older * full) >= 2**62 or n_bins * codes * base**units >= 2**62:
+        return None
+    weights = base ** np.arange(units, dtype=np.int64)
+    pend_weights = pend_base ** np.arange(older, dtype=np.int64)
+    deltas = np.array(ACTIONS, dtype=np.int64)
+
+    ang = np.array(sorted(set(map(tuple, starts))), dtype=np.int64).reshape(-1, units)
+    pend = np.zeros((len(ang), units - 1), dtype=np.int64)
+    hist = np.zeros(len(ang), dtype=np.int64)
+    states = np.zeros(n_bins * codes, dtype=np.int64)
+    pairs: list[np.ndarray] = []
+    seen = np.empty(0, dtype=np.int64)
+    seen_pairs = np.empty(0, dtype=np.int64)
+    nodes = 0
+    k = 0
+    while len(ang):
+        shape_code = ((ang - lo) // step) @ weights
+        obs = _bins(ang[:, 0], bin_deg, LIMIT_DEG) * codes + offsets[k] + hist
+        pair = obs * base**units + shape_code
+        if k == past:
+            key = shape_code
+            if older:
+                key = key * pend_base**older + ((pend[:, past:] + step * (pend_base // 2)) // step) @ pend_weights
+            key = key * full + hist
+            key, first = np.unique(key, return_index=True)
+            fresh = ~np.isin(key, seen, assume_unique=True)
+            first = first[fresh]
+            ang, pend, hist, obs = ang[first], pend[first], hist[first], obs[first]
+            seen = np.union1d(seen, key[fresh])
+            pair = pair[first]
+            new_pairs = np.setdiff1d(pair, seen_pairs)
+            seen_pairs = np.union1d(seen_pairs, new_pairs)
+            pairs.append(new_pairs)
+        else:
+            pairs.append(np.unique(pair))
+        nodes += len(ang)
+        states += np.bincount(obs, minlength=len(states))
+        next_ang, next_pend, next_hist = [], [], []
+        for index, delta in enumerate(deltas):
+            changes = np.concatenate([np.full((len(ang), 1), delta), pend], axis=1)
+            after = ang + changes
+            ok = np.all(np.abs(after) <= LIMIT_DEG, axis=1)
+            next_ang.append(after[ok])
+            next_pend.append(changes[ok, :-1])
+            h = index + n_actions * hist[ok]
+            next_hist.append(h % full if k == past else h)
+        ang = np.concatenate(next_ang)
+        pend = np.concatenate(next_pend)
+        hist = np.concatenate(next_hist)
+        k = min(k + 1, past)
+    shapes = np.bincount(np.concatenate(pairs) // base**units, minlength=len(states))
+    hit = states > 0
+    return states[hit], shapes[hit], nodes
+
+
+def markov_details(
+    units: int,
+    past: int,
+    angle_bin_deg: float = 10,
+    initial: str = "straight",
+    rng: np.random.Generator | None = None,
+    samples: int = DEFAULT_SAMPLES,
+) -> dict[str, int]:
+    """:func:`markov_check` plus the counts behind it (angles-only aliasing, sizes)."""
+    units = _check_int("units", units, 1)
+    past = _check_int("past", past, 0)
+    samples = _check_int("samples", samples, 1)
+    angle_bin(0, angle_bin_deg, LIMIT_DEG)  # validates the width
+    starts = _starts(units, initial, rng, samples, LIMIT_DEG)
+    counted = _count_numpy(starts, past, angle_bin_deg)
+    if counted is None:
+        counted = _count_python(starts, past, angle_bin_deg)
+    states, shapes, nodes = counted
+    return {
+        "units": units,
+        "past": past,
+        "angle_bin_deg": angle_bin_deg,
+        "observations": len(states),
+        "aliased_observations": int(np.count_nonzero(states > 1)),
+        "max_shapes_per_observation": int(states.max()),
+        "angle_aliased_observations": int(np.count_nonzero(shapes > 1)),
+        "max_angle_shapes_per_observation": int(shapes.max()),
+        "state_history_pairs": nodes,
+        "initial_shapes": len(starts),
+    }
+
+
+def markov_check(
+    units: int,
+    past: int,
+    angle_bin_deg: float = 10,
+    initial: str = "straight",
+    rng: np.random.Generator | None = None,
+    samples: int = DEFAULT_SAMPLES,
+) -> dict[str, int]:
+    """Count observations that more than one full propagation state can produce.
+
+    ``initial="straight"`` starts every trial from the zero shape.  The paper
+    requires a fixed start; ``"random"`` models dropping that requirement as the
+    union over starts: every in-limit shape on the 5° grid (pending register
+    empty) when there are at most 20 000 of them (N <= 4), else ``samples``
+    distinct-or-repeated shapes drawn from ``rng`` (``default_rng(0)`` when
+    None; never the global RNG), so results above N = 4 are a lower bound.
+    """
+    d = markov_details(units, past, angle_bin_deg, initial, rng, samples)
+    keys = ("units", "past", "angle_bin_deg", "observations")
+    keys += ("aliased_observations", "max_shapes_per_observation")
+    return {k: d[k] for k in keys}
+
+
+def _table(
+    title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: object
+) -> list[str]:
+    lines = [f"### {title}", "", "| N \\ P | " + " | ".join(str(p) for p in pasts) + " |"]
+    lines.append("|---|" + "---|" * len(pasts))
+    for n in units:
+        cells = [str(markov_check(n, p, **kwargs)["aliased_observations"]) for p in pasts]
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def tables_markdown() -> str:
+    """The aliasing tables in docs/markov_tables.md (``python -m training.markov``)."""
+    units, pasts = range(2, 10), range(11)
+    out = [
+        "# Markov (aliasing) check tables",
+        "",
+        "Regenerate: `PYTHONPATH=. python -m training.markov > docs/markov_tables.md`",
+        "",
+        "Cells: `aliased_observations` — observations (head-angle bin, last min(t, P)",
+        "actions) reachable from more than one full propagation state (angles + pending).",
+        "Joint limit ±25°, actions ±5°.  Angle regions follow the numpy.histogram",
+        "convention (last region closed), so 5° regions merge 20° and 25°; 1° regions",
+        "isolate every grid angle (exact head angle).  Random starts: all 11^N grid",
+        f"shapes for N <= 4, else {DEFAULT_SAMPLES} shapes drawn with default_rng(0).",
+        "",
+    ]
+    out += _table("Exact head angle (1° regions), straight start", units, pasts, angle_bin_deg=1)
+    out += _table("5° regions, straight start", units, pasts, angle_bin_deg=5)
+    out += _table("10° regions, straight start", units, pasts, angle_bin_deg=10)
+    out += _table("5° regions, random start", units, pasts, angle_bin_deg=5, initial="random")
+    out += _table(
+        "Exact head angle (1° regions), random start",
+        units,
+        pasts,
+        angle_bin_deg=1,
+        initial="random",
+    )
+    return "\n".join(out)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.stdout.write(tables_markdown())
