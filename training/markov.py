@@ -17,6 +17,10 @@ length ``k < P`` is its own observation (the encoder's sentinel code
 ``sum_{j<k} A^j + value``), so early steps are never confused with later ones.
 Because observations depend on the history, not only the state, the search runs
 over ``(state, last min(t, P) actions)`` pairs; truncation to ``P`` keeps it finite.
+
+Result (tests/test_markov.py): from a straight start the claim holds exactly when
+the head angle is observed exactly; with 5° regions under the closed-last-region
+convention (the encoder's) 20° and 25° share a region and it fails for every P.
 """
 
 from __future__ import annotations
@@ -30,13 +34,13 @@ from itertools import product
 import numpy as np
 
 from snake_bullet.errors import ConfigError, expected
-from snake_bullet.propagation import PropagationState, ShapeGraph, within_limit
+from snake_bullet.propagation import PropagationState, ShapeGraph
 
 ACTIONS = (-5, 5)
 LIMIT_DEG = 25
 #: Enumerate every in-limit grid start up to this many shapes, sample above it.
 MAX_EXHAUSTIVE_STARTS = 20_000
-DEFAULT_SAMPLES = 64
+DEFAULT_SAMPLES = 1024
 
 
 def _check_int(name: str, value: object, minimum: int) -> int:
@@ -147,8 +151,7 @@ def _starts(
     if initial != "random":
         raise ConfigError(expected("initial shape", "'straight' or 'random'", initial))
     step = math.gcd(*ACTIONS)
-    grid = range(-limit_deg - (-limit_deg % step), limit_deg + 1, step)
-    grid = [a for a in grid if -limit_deg <= a <= limit_deg]
+    grid = list(range(-(limit_deg // step) * step, limit_deg + 1, step))
     if len(grid) ** units <= MAX_EXHAUSTIVE_STARTS:
         return list(product(grid, repeat=units))
     gen = rng if rng is not None else np.random.default_rng(0)
@@ -186,6 +189,23 @@ def _count_python(
     )
 
 
+def _sorted_unique(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted distinct values and one index of each (sort-based: numpy's hash path is slow)."""
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    keep = np.ones(len(ordered), dtype=bool)
+    keep[1:] = ordered[1:] != ordered[:-1]
+    return ordered[keep], order[keep]
+
+
+def _digits(columns: np.ndarray, base: int) -> np.ndarray:
+    """Pack small non-negative integer columns into one int64 (column 0 least significant)."""
+    code = np.zeros(len(columns), dtype=np.int64)
+    for j in range(columns.shape[1] - 1, -1, -1):
+        code = code * base + columns[:, j].astype(np.int64)
+    return code
+
+
 def _count_numpy(
     starts: Sequence[Sequence[int]], past: int, bin_deg: float
 ) -> tuple[np.ndarray, np.ndarray, int] | None:
@@ -209,44 +229,42 @@ def _count_numpy(
     n_bins = max(1, math.ceil(2 * LIMIT_DEG / bin_deg))
     if (base**units * pend_base**older * full) >= 2**62 or n_bins * codes * base**units >= 2**62:
         return None
-    weights = base ** np.arange(units, dtype=np.int64)
-    pend_weights = pend_base ** np.arange(older, dtype=np.int64)
-    deltas = np.array(ACTIONS, dtype=np.int64)
-
-    ang = np.array(sorted(set(map(tuple, starts))), dtype=np.int64).reshape(-1, units)
-    pend = np.zeros((len(ang), units - 1), dtype=np.int64)
+    deltas = np.array(ACTIONS, dtype=np.int8)
+    ang = np.array(sorted(set(map(tuple, starts))), dtype=np.int8).reshape(-1, units)
+    pend = np.zeros((len(ang), units - 1), dtype=np.int8)
     hist = np.zeros(len(ang), dtype=np.int64)
     states = np.zeros(n_bins * codes, dtype=np.int64)
-    pairs: list[np.ndarray] = []
+    shapes = np.zeros_like(states)
     seen = np.empty(0, dtype=np.int64)
     seen_pairs = np.empty(0, dtype=np.int64)
     nodes = 0
     k = 0
     while len(ang):
-        shape_code = ((ang - lo) // step) @ weights
-        obs = _bins(ang[:, 0], bin_deg, LIMIT_DEG) * codes + offsets[k] + hist
-        pair = obs * base**units + shape_code
+        obs = _bins(ang[:, 0].astype(np.int64), bin_deg, LIMIT_DEG) * codes + offsets[k] + hist
         if k == past:
-            key = shape_code
-            if older:
-                key = key * pend_base**older + ((pend[:, past:] + step * (pend_base // 2)) // step) @ pend_weights
-            key = key * full + hist
-            key, first = np.unique(key, return_index=True)
+            shape_code = _digits((ang - lo) // step, base)
+            tail = (pend[:, past:] + step * (pend_base // 2)) // step
+            key = (shape_code * pend_base**older + _digits(tail, pend_base)) * full + hist
+            key, first = _sorted_unique(key)
             fresh = ~np.isin(key, seen, assume_unique=True)
             first = first[fresh]
             ang, pend, hist, obs = ang[first], pend[first], hist[first], obs[first]
-            seen = np.union1d(seen, key[fresh])
-            pair = pair[first]
-            new_pairs = np.setdiff1d(pair, seen_pairs)
-            seen_pairs = np.union1d(seen_pairs, new_pairs)
-            pairs.append(new_pairs)
-        else:
-            pairs.append(np.unique(pair))
+            pair = obs * base**units + shape_code[first]
+            seen = np.sort(np.concatenate([seen, key[fresh]]))
+            pair = np.sort(pair)
+            keep = np.ones(len(pair), dtype=bool)
+            keep[1:] = pair[1:] != pair[:-1]
+            pair = pair[keep]
+            pair = pair[~np.isin(pair, seen_pairs, assume_unique=True)]
+            seen_pairs = np.sort(np.concatenate([seen_pairs, pair]))
+            shapes += np.bincount(pair // base**units, minlength=len(shapes))
+        else:  # distinct starts + equal history give distinct angles: no duplicates here
+            shapes += np.bincount(obs, minlength=len(shapes))
         nodes += len(ang)
         states += np.bincount(obs, minlength=len(states))
         next_ang, next_pend, next_hist = [], [], []
         for index, delta in enumerate(deltas):
-            changes = np.concatenate([np.full((len(ang), 1), delta), pend], axis=1)
+            changes = np.concatenate([np.full((len(ang), 1), delta, dtype=np.int8), pend], axis=1)
             after = ang + changes
             ok = np.all(np.abs(after) <= LIMIT_DEG, axis=1)
             next_ang.append(after[ok])
@@ -257,7 +275,6 @@ def _count_numpy(
         pend = np.concatenate(next_pend)
         hist = np.concatenate(next_hist)
         k = min(k + 1, past)
-    shapes = np.bincount(np.concatenate(pairs) // base**units, minlength=len(states))
     hit = states > 0
     return states[hit], shapes[hit], nodes
 
@@ -269,7 +286,7 @@ def markov_details(
     initial: str = "straight",
     rng: np.random.Generator | None = None,
     samples: int = DEFAULT_SAMPLES,
-) -> dict[str, int]:
+) -> dict[str, int | float]:
     """:func:`markov_check` plus the counts behind it (angles-only aliasing, sizes)."""
     units = _check_int("units", units, 1)
     past = _check_int("past", past, 0)
@@ -301,29 +318,35 @@ def markov_check(
     initial: str = "straight",
     rng: np.random.Generator | None = None,
     samples: int = DEFAULT_SAMPLES,
-) -> dict[str, int]:
+) -> dict[str, int | float]:
     """Count observations that more than one full propagation state can produce.
 
     ``initial="straight"`` starts every trial from the zero shape.  The paper
     requires a fixed start; ``"random"`` models dropping that requirement as the
     union over starts: every in-limit shape on the 5° grid (pending register
     empty) when there are at most 20 000 of them (N <= 4), else ``samples``
-    distinct-or-repeated shapes drawn from ``rng`` (``default_rng(0)`` when
-    None; never the global RNG), so results above N = 4 are a lower bound.
+    shapes drawn uniformly from that grid with ``rng`` (``default_rng(0)`` when
+    None, never the global RNG; duplicates dropped).  A sample reaches a subset
+    of the union, so above N = 4 every count is a lower bound.
     """
     d = markov_details(units, past, angle_bin_deg, initial, rng, samples)
-    keys = ("units", "past", "angle_bin_deg", "observations")
-    keys += ("aliased_observations", "max_shapes_per_observation")
+    keys = (
+        "units",
+        "past",
+        "angle_bin_deg",
+        "observations",
+        "aliased_observations",
+        "max_shapes_per_observation",
+    )
     return {k: d[k] for k in keys}
 
 
-def _table(
-    title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: object
-) -> list[str]:
+def _table(title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: object) -> list[str]:
     lines = [f"### {title}", "", "| N \\ P | " + " | ".join(str(p) for p in pasts) + " |"]
     lines.append("|---|" + "---|" * len(pasts))
     for n in units:
-        cells = [str(markov_check(n, p, **kwargs)["aliased_observations"]) for p in pasts]
+        results = [markov_check(n, p, **kwargs) for p in pasts]  # type: ignore[arg-type]
+        cells = [f"{r['aliased_observations']}/{r['observations']}" for r in results]
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
@@ -336,12 +359,16 @@ def tables_markdown() -> str:
         "",
         "Regenerate: `PYTHONPATH=. python -m training.markov > docs/markov_tables.md`",
         "",
-        "Cells: `aliased_observations` — observations (head-angle bin, last min(t, P)",
-        "actions) reachable from more than one full propagation state (angles + pending).",
+        "Cells: `aliased_observations/observations`.  An observation is (head-angle",
+        "region, last min(t, P) actions); it is aliased when more than one full",
+        "propagation state (angles + pending changes) can produce it.  0 = Markov.",
         "Joint limit ±25°, actions ±5°.  Angle regions follow the numpy.histogram",
         "convention (last region closed), so 5° regions merge 20° and 25°; 1° regions",
         "isolate every grid angle (exact head angle).  Random starts: all 11^N grid",
-        f"shapes for N <= 4, else {DEFAULT_SAMPLES} shapes drawn with default_rng(0).",
+        f"shapes for N <= 4, else {DEFAULT_SAMPLES} shapes drawn with default_rng(0) (a",
+        "lower bound: with all starts every observation is aliased for N >= 2 and",
+        "P <= N + 8, because the tail joint moves less than 50° within the history, so",
+        "its start angle can be shifted by 5° without changing the observation).",
         "",
     ]
     out += _table("Exact head angle (1° regions), straight start", units, pasts, angle_bin_deg=1)

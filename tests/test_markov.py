@@ -1,0 +1,223 @@
+"""Exact aliasing check (training.markov) and ``snake-bullet markov-check``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from snake_bullet import cli
+from snake_bullet.errors import ConfigError
+from snake_bullet.propagation import propagate
+from training.markov import (
+    _count_numpy,
+    _count_python,
+    _starts,
+    angle_bin,
+    enumerate_histories,
+    markov_check,
+    markov_details,
+)
+
+GRID = list(range(-25, 26, 5))
+
+
+@pytest.fixture
+def main(monkeypatch: pytest.MonkeyPatch):
+    """The real ``main`` with only these subcommands, so others' modules cannot break it."""
+    monkeypatch.setattr(cli, "COMMANDS", ("markov_check",))
+    return cli.main
+
+
+def test_subcommand_registered() -> None:
+    assert "markov_check" in cli.COMMANDS
+
+
+def test_angle_bin_edges() -> None:
+    assert [angle_bin(a, 10) for a in GRID] == [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 4]
+    # Histogram convention: 5° regions put 20° and 25° together in the closed top region.
+    assert [angle_bin(a, 5) for a in GRID] == [*range(10), 9]
+    assert len({angle_bin(a, 1) for a in GRID}) == len(GRID)
+    # A width that does not divide 2*limit: the last region ends at the limit.
+    assert [angle_bin(a, 15) for a in (-25, -11, -10, 4, 5, 19, 20, 25)] == [0, 0, 1, 1, 2, 2, 3, 3]
+    assert angle_bin(25, 100) == 0
+
+
+@pytest.mark.parametrize("bad", [0, -5, True, "10"])
+def test_angle_bin_rejects_width(bad: object) -> None:
+    with pytest.raises(ConfigError, match="angle bin"):
+        angle_bin(0, bad)  # type: ignore[arg-type]
+
+
+def test_angle_bin_rejects_out_of_range() -> None:
+    with pytest.raises(ConfigError, match="joint angle"):
+        angle_bin(30, 10)
+
+
+@pytest.mark.parametrize(
+    ("units", "past"), [(0, 1), (-1, 1), (2, -1), (1.5, 1), (2, True), ("3", 1)]
+)
+def test_markov_check_rejects(units: object, past: object) -> None:
+    with pytest.raises(ConfigError):
+        markov_check(units, past)  # type: ignore[arg-type]
+
+
+def test_markov_check_rejects_initial() -> None:
+    with pytest.raises(ConfigError, match="initial"):
+        markov_check(2, 1, initial="curled")
+
+
+def test_result_has_exactly_the_documented_keys() -> None:
+    assert markov_check(3, 2, angle_bin_deg=5) == {
+        "units": 3,
+        "past": 2,
+        "angle_bin_deg": 5,
+        "observations": 39,
+        "aliased_observations": 2,
+        "max_shapes_per_observation": 2,
+    }
+
+
+def test_enumerate_histories_is_closed_and_consistent() -> None:
+    pairs = enumerate_histories(3, 2)
+    assert len(pairs) == len(set(pairs))
+    reached = set(pairs)
+    for state, hist in pairs:
+        assert all(-25 <= a <= 25 for a in state.angles)
+        for index, delta in enumerate((-5, 5)):
+            after = propagate(state, delta)
+            if all(-25 <= a <= 25 for a in after.angles):
+                assert (after, (index, *hist)[:2]) in reached
+    # The start (empty history) and every short history from it are there.
+    assert sum(1 for _, h in pairs if len(h) == 0) == 1
+    assert sum(1 for _, h in pairs if len(h) == 1) == 2
+
+
+def test_enumerate_histories_counts_match_check() -> None:
+    pairs = enumerate_histories(4, 2)
+    assert markov_details(4, 2)["state_history_pairs"] == len(pairs)
+
+
+@pytest.mark.parametrize(
+    ("initial", "units", "past", "bin_deg"),
+    [
+        ("straight", 1, 0, 5),
+        ("straight", 3, 1, 10),
+        ("straight", 5, 4, 5),
+        ("straight", 6, 8, 15),
+        ("random", 2, 3, 5),
+        ("random", 3, 1, 10),
+        ("random", 6, 5, 1),
+    ],
+)
+def test_vectorised_engine_matches_reference(
+    initial: str, units: int, past: int, bin_deg: int
+) -> None:
+    starts = _starts(units, initial, np.random.default_rng(7), 12, 25)
+    fast = _count_numpy(starts, past, bin_deg)
+    slow = _count_python(starts, past, bin_deg)
+    assert fast is not None
+    assert np.array_equal(fast[0], slow[0])
+    assert np.array_equal(fast[1], slow[1])
+    assert fast[2] == slow[2]
+
+
+#: The paper's claim is tested for N = 2..9 and every P in 0..N+1.
+CLAIM = [(n, p) for n in range(2, 10) for p in range(n + 2)]
+
+
+@pytest.mark.parametrize(("units", "past"), CLAIM)
+def test_paper_prediction_exact_head_angle(units: int, past: int) -> None:
+    """Markov iff P >= N-1 when the head angle is observed exactly (1° regions)."""
+    result = markov_check(units, past, angle_bin_deg=1)
+    assert (result["aliased_observations"] == 0) == (past >= units - 1)
+
+
+@pytest.mark.parametrize(
+    ("units", "past"),
+    [
+        pytest.param(
+            n,
+            p,
+            marks=pytest.mark.xfail(
+                p >= n - 1,
+                strict=True,
+                reason="20° and 25° share the closed top 5° region: the head angle is not exact",
+            ),
+        )
+        for n, p in CLAIM
+    ],
+)
+def test_paper_prediction_5deg_bins(units: int, past: int) -> None:
+    """The prediction as stated: 5° regions, straight start, Markov iff P >= N-1.
+
+    Fails for every P >= N-1 (strict xfail) because of the region convention, not
+    the propagation; see test_5deg_failure_is_only_the_top_region.
+    """
+    result = markov_check(units, past, angle_bin_deg=5)
+    assert (result["aliased_observations"] == 0) == (past >= units - 1)
+
+
+def test_5deg_failure_is_only_the_top_region() -> None:
+    """For P >= N-1 every aliased 5° observation is a 20°/25° pair, nothing else."""
+    units, past = 4, 3
+    groups: dict[tuple[int, tuple[int, ...]], set[int]] = {}
+    for state, hist in enumerate_histories(units, past):
+        groups.setdefault((angle_bin(state.angles[0], 5), hist), set()).add(state.angles[0])
+    aliased = [heads for heads in groups.values() if len(heads) > 1]
+    assert aliased and all(heads == {20, 25} for heads in aliased)
+
+
+def test_straight_large_n_stays_fast() -> None:
+    assert markov_check(12, 11, angle_bin_deg=1)["aliased_observations"] == 0
+    assert markov_check(12, 10, angle_bin_deg=1)["aliased_observations"] > 0
+
+
+def test_random_start_breaks_markov_even_with_long_history() -> None:
+    result = markov_check(3, 4, angle_bin_deg=1, initial="random")
+    assert result["aliased_observations"] == result["observations"]
+    assert result["max_shapes_per_observation"] > 1
+
+
+def test_random_sampling_is_seeded() -> None:
+    a = markov_check(6, 5, initial="random", rng=np.random.default_rng(3))
+    b = markov_check(6, 5, initial="random", rng=np.random.default_rng(3))
+    assert a == b
+
+
+def test_cli_json(main, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["markov-check", "--units", "3", "--past", "2", "--angle-bin", "5", "--json"]) == 0
+    out = capsys.readouterr().out
+    assert json.loads(out) == markov_check(3, 2, angle_bin_deg=5)
+    assert out.count("\n") == 1
+
+
+def test_cli_human(main, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["markov-check", "--units", "4", "--past", "3", "--angle-bin", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "0 aliased" in out and "Markov" in out
+
+
+def test_cli_random_seed(main, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["markov-check", "--units", "5", "--past", "4", "--initial", "random", "--json"]
+    assert main([*argv, "--seed", "11"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got == markov_check(5, 4, initial="random", rng=np.random.default_rng(11))
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--units", "0", "--past", "1"],
+        ["--units", "3", "--past", "-1"],
+        ["--units", "3", "--past", "1", "--angle-bin", "0"],
+        ["--units", "3", "--past", "1", "--initial", "curled"],
+    ],
+)
+def test_cli_bad_input(main, capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["markov-check", *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
