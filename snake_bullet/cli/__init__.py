@@ -19,6 +19,8 @@ from snake_bullet.errors import SnakeBulletError
 COMMANDS = (
     "generate",
     "rollout",
+    "markov_check",
+    "spaces",
 )
 
 
