@@ -181,6 +181,8 @@ class World:
 
     def step(self, targets_deg: Sequence[float]) -> None:
         """One control step: move every joint smoothly to its target, then hold."""
+        if self._client is None:  # the bound pybullet calls would raise pybullet.error
+            raise ConfigError("this World is closed")
         if len(targets_deg) != self.units:
             raise ConfigError(expected("targets", f"{self.units} joint angles", len(targets_deg)))
         start = self._targets
