@@ -82,6 +82,21 @@ class World:
 
     # -- lifecycle -----------------------------------------------------------------
     def _build(self) -> None:
+        """Generate the URDF once; every reset reloads it into a fresh simulation."""
+        self._tmp = tempfile.TemporaryDirectory(prefix="snake_bullet_")
+        self._urdf_path = Path(self._tmp.name) / f"snake_{self.units}.urdf"
+        self._urdf_path.write_text(urdf_text(self.spec, self.units), encoding="utf-8")
+        self._profile = cosine_profile(
+            self.physics.substeps_per_control, self.physics.dt, self.physics.move_duration
+        )
+        self._targets = [0.0] * self.units
+
+    def _load(self) -> None:
+        """A fresh simulation: no contact, motor or warm-start state survives a reset.
+
+        ``restoreState`` alone leaves ~1e-13 differences from solver warm-starting, which
+        would make primitives depend on what the world simulated before.
+        """
         client = self.client
         p = self.physics
         client.resetSimulation()
@@ -91,12 +106,8 @@ class World:
             numSolverIterations=p.solver_iterations, numSubSteps=0, deterministicOverlappingPairs=1
         )
         self.plane = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
-        text = urdf_text(self.spec, self.units)
-        with tempfile.TemporaryDirectory(prefix="snake_bullet_") as tmp:
-            path = Path(tmp) / f"snake_{self.units}.urdf"
-            path.write_text(text, encoding="utf-8")
-            with _quiet_stdout():
-                self.body = client.loadURDF(str(path), [0.0, 0.0, self.spec.radius])
+        with _quiet_stdout():
+            self.body = client.loadURDF(str(self._urdf_path), [0.0, 0.0, self.spec.radius])
         self._joints = list(range(client.getNumJoints(self.body)))
         if len(self._joints) != self.units:
             raise ConfigError(expected("loaded joint count", str(self.units), len(self._joints)))
@@ -107,10 +118,8 @@ class World:
         )
         self._friction = make_friction(p)
         self._friction.configure(client, self.body, self.plane, self.units + 1, masses)
-        self._profile = cosine_profile(p.substeps_per_control, p.dt, p.move_duration)
         self._step = client.stepSimulation
         self._motor = client.setJointMotorControlArray
-        self._targets = [0.0] * self.units
 
     @property
     def client(self) -> BulletClient:
@@ -124,6 +133,10 @@ class World:
         if client is not None:
             with contextlib.suppress(pybullet.error):
                 client.disconnect()
+        tmp = getattr(self, "_tmp", None)
+        if tmp is not None:
+            tmp.cleanup()
+            self._tmp = None
 
     def __enter__(self) -> World:
         return self
@@ -148,6 +161,7 @@ class World:
         limit = self.spec.joint_limit_deg
         if any(abs(a) > limit for a in shape):
             raise ConfigError(expected("shape", f"angles within ±{limit:g}°", shape))
+        self._load()
         client = self.client
         # The base position PyBullet takes is the inertial frame: the link centre.
         centre = (x, y, self.spec.radius)
