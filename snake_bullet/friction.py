@@ -85,24 +85,25 @@ class CoulombFriction:
         ]
         self._body = body
         self._child_indices = list(range(n_links - 1))
-        # Bound once: BulletClient.__getattr__ builds a new partial on every access.
+        # The raw pybullet functions with the client id passed positionally: a
+        # BulletClient attribute is a functools.partial with a keyword merge on every
+        # call, and apply() makes N + 3 calls per substep (benchmarks/sim_speed.py).
+        self._cid = client._client
         self._calls = (
-            client.getBasePositionAndOrientation,
-            client.getBaseVelocity,
-            client.getLinkStates,
-            client.applyExternalForce,
+            pybullet.getBasePositionAndOrientation,
+            pybullet.getBaseVelocity,
+            pybullet.getLinkStates,
+            pybullet.applyExternalForce,
         )
 
     def apply(self) -> None:
         base_pose, base_velocity, link_states, apply_force = self._calls
-        body = self._body
-        com, orn = base_pose(body)
-        frames = [(com, orn, base_velocity(body)[0])]
-        frames += [
-            (s[0], s[1], s[6])
-            for s in link_states(body, self._child_indices, computeLinkVelocity=1)
-        ]
+        body, cid = self._body, self._cid
         world = pybullet.WORLD_FRAME
+        com, orn = base_pose(body, cid)
+        frames = [(com, orn, base_velocity(body, cid)[0])]
+        # getLinkStates(body, links, computeLinkVelocity, computeForwardKinematics, client)
+        frames += [(s[0], s[1], s[6]) for s in link_states(body, self._child_indices, 1, 0, cid)]
         for (link, gain, cap_t, cap_n), (pos, (qx, qy, qz, qw), (vx, vy, _vz)) in zip(
             self._links, frames, strict=True
         ):
@@ -116,7 +117,7 @@ class CoulombFriction:
             fn = -gain * (vy * tx - vx * ty)
             ft = cap_t if ft > cap_t else -cap_t if ft < -cap_t else ft
             fn = cap_n if fn > cap_n else -cap_n if fn < -cap_n else fn
-            apply_force(body, link, (ft * tx - fn * ty, ft * ty + fn * tx, 0.0), pos, world)
+            apply_force(body, link, (ft * tx - fn * ty, ft * ty + fn * tx, 0.0), pos, world, cid)
 
 
 def make_friction(physics: PhysicsConfig) -> FrictionModel:
