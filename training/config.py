@@ -7,6 +7,7 @@ dataclass defaults are the same values, so ``TrainConfig()`` *is* the paper run.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -170,7 +171,7 @@ class EncodingConfig:
                 not math.isfinite(_finite(f"encoding.{axis}_edges", e)) for e in edges
             ):
                 raise ConfigError(expected(f"encoding.{axis}_edges", "at least two numbers", edges))
-            if any(b <= a for a, b in zip(edges, edges[1:], strict=False)):
+            if any(b <= a for a, b in itertools.pairwise(edges)):
                 raise ConfigError(
                     expected(f"encoding.{axis}_edges", "strictly increasing edges", edges)
                 )
