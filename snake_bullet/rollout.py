@@ -25,10 +25,9 @@ from typing import Any
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.generator import validate_units
 from snake_bullet.physics import PhysicsConfig
+from snake_bullet.poses import Pose, relative, wrap_angle
 from snake_bullet.propagation import Propagation, parse_action_string
 from snake_bullet.unit import UnitSpec
-
-Pose = tuple[float, float, float]
 
 #: Head actions (degrees) of the paper: ``-`` is index 0, ``+`` index 1.
 ACTIONS: tuple[int, int] = (-5, 5)
@@ -82,11 +81,6 @@ def plan_targets(
     return plan
 
 
-def _wrap(angle: float) -> float:
-    """Wrap to (−π, π]."""
-    return math.pi - (math.pi - angle) % (2 * math.pi)
-
-
 def rollout(
     units: int,
     actions: str,
@@ -113,7 +107,7 @@ def rollout(
         for targets in plan:
             world.step(targets)
             x, y, raw = world.head_pose()
-            yaw += _wrap(raw - yaw)  # unwrap: steps turn far less than π
+            yaw += wrap_angle(raw - yaw)  # unwrap: steps turn far less than π
             head.append([x, y, yaw])
             joints.append(world.joint_angles_deg())
     return {"head": head, "joints": joints}
@@ -121,9 +115,8 @@ def rollout(
 
 def body_frame_displacement(start: Sequence[float], end: Sequence[float]) -> tuple[float, float]:
     """``end - start`` in the frame of the starting head pose (x forward, y left)."""
-    dx, dy = end[0] - start[0], end[1] - start[1]
-    c, s = math.cos(start[2]), math.sin(start[2])
-    return c * dx + s * dy, -s * dx + c * dy
+    forward, left, _ = relative((start[0], start[1], start[2]), (end[0], end[1], end[2]))
+    return forward, left
 
 
 def summarize(result: dict[str, list[list[float]]]) -> dict[str, Any]:
