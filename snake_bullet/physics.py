@@ -3,7 +3,7 @@
 Defaults come from the convergence study in ``docs/physics.md``: the
 rotation-invariant ``coulomb`` friction at μ_t/μ_l = 0.2/20 (ratio 100; PHYSICS.md §6:
 ratio 10 makes the paper's task unlearnable, and the coefficients are scaled up so
-the body comes to rest within each step), 240 Hz, 10 solver iterations,
+the body comes to rest within each step), 240 Hz, 20 solver iterations,
 and a 0.3 s cosine move followed by a 0.2 s hold in each 0.5 s control step.
 """
 
@@ -33,7 +33,7 @@ class PhysicsConfig:
     #: Physics rate (substeps per second).
     hz: float = 240.0
     #: Constraint-solver iterations per substep.
-    solver_iterations: int = 10
+    solver_iterations: int = 20
     #: Control step (s): one head action per step.
     control_dt: float = 0.5
     #: Duration of the smooth move to the new target; the joints hold for the rest.

@@ -1,0 +1,385 @@
+"""Convergence study behind the physics defaults (``docs/physics.md``).
+
+Runs the N-unit snake (default N = 9) through the ±25° bouncing propagation gait
+(40 steps) and prints Markdown tables:
+
+1. dt / solver convergence: displacement, heading change, residual speed at the
+   step ends and joint tracking error, for hz ∈ {120, 240, 480, 960} and
+   solver_iterations ∈ {10, 20, 50};
+2. rotation spread of the body-frame result over initial yaws, coulomb vs native;
+3. displacement per step vs friction ratio μ_l/μ_t ∈ {10, 20, 50, 100} at several
+   scales of μ_l;
+4. the regime of the ``coulomb`` law: how often each axis is at its Coulomb cap.
+
+Usage::
+
+    python benchmarks/physics_study.py [--units 9] [--steps 40] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from dataclasses import replace
+from typing import Any
+
+from snake_bullet.io import atomic_write_text
+from snake_bullet.physics import PhysicsConfig
+from snake_bullet.rollout import (
+    DEFAULT_YAWS,
+    body_frame_displacement,
+    bouncing_gait,
+    heading_spread,
+    plan_targets,
+)
+from snake_bullet.world import World
+
+HZ = (120.0, 240.0, 480.0, 960.0)
+ITERATIONS = (10, 20, 50)
+RATIOS = (10, 20, 50, 100)
+LATERAL_SCALES = (1.0, 5.0, 20.0)
+
+
+def measure(units: int, actions: str, physics: PhysicsConfig) -> dict[str, Any]:
+    """One rollout with per-step diagnostics (residual speed, tracking error)."""
+    plan = plan_targets(units, actions)
+    started = time.perf_counter()
+    with World(units, physics=physics) as world:
+        start = world.head_pose()
+        yaw, previous = start[2], start[2]
+        residual, tracking, tilt = [], [], 0.0
+        for targets in plan:
+            world.step(targets)
+            residual.append(world.max_link_speed())
+            tracking.append(
+                max(abs(a - t) for a, t in zip(world.joint_angles_deg(), targets, strict=True))
+            )
+            tilt = max(tilt, world.max_roll_pitch_deg())
+            raw = world.head_pose()[2]
+            yaw += math.remainder(raw - previous, 2 * math.pi)
+            previous = raw
+        end = world.head_pose()
+    wall = time.perf_counter() - started
+    forward, left = body_frame_displacement(start, end)
+    return {
+        "hz": physics.hz,
+        "solver_iterations": physics.solver_iterations,
+        "mu_tangential": physics.mu_tangential,
+        "mu_lateral": physics.mu_lateral,
+        "forward_m": forward,
+        "left_m": left,
+        "distance_m": math.hypot(forward, left),
+        "heading_change_deg": math.degrees(yaw - start[2]),
+        "residual_max_mps": max(residual),
+        "residual_median_mps": statistics.median(residual),
+        "tracking_max_deg": max(tracking),
+        "tilt_max_deg": tilt,
+        "wall_s": wall,
+        "substeps_per_s": len(plan) * physics.substeps_per_control / wall,
+    }
+
+
+def _slip_speeds(
+    units: int, actions: str, physics: PhysicsConfig
+) -> tuple[list[float], list[float]]:
+    """|tangential| and |lateral| speed of every link after every substep of a rollout."""
+    tangential: list[float] = []
+    lateral: list[float] = []
+    with World(units, physics=physics) as world:
+        client, body, joints = world.client, world.body, list(range(units))
+        step = world._step  # diagnostic hook around the world's stepSimulation
+
+        def observed_step() -> None:
+            step()
+            frames = [
+                (client.getBasePositionAndOrientation(body)[1], client.getBaseVelocity(body)[0])
+            ]
+            frames += [
+                (s[1], s[6]) for s in client.getLinkStates(body, joints, computeLinkVelocity=1)
+            ]
+            for (qx, qy, qz, qw), (vx, vy, _) in frames:
+                yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+                c, s = math.cos(yaw), math.sin(yaw)
+                tangential.append(abs(c * vx + s * vy))
+                lateral.append(abs(-s * vx + c * vy))
+
+        world._step = observed_step  # type: ignore[method-assign]
+        for targets in plan_targets(units, actions):
+            world.step(targets)
+    return tangential, lateral
+
+
+def friction_regime(units: int, actions: str) -> list[dict[str, Any]]:
+    """How often each axis of the ``coulomb`` law is at its Coulomb cap.
+
+    Below the cap the force is viscous, ``-m v / coulomb_time_constant``; it saturates
+    at ``μ m g`` once the slip speed exceeds ``μ g τ`` (the regularisation speed).
+    Slip speeds are read after every substep (the state the next ``apply()`` sees).
+    """
+    rows = []
+    base = PhysicsConfig()
+    for mu_l in LATERAL_SCALES:
+        physics = replace(base, mu_lateral=mu_l, mu_tangential=mu_l / 100)
+        tau, g = physics.coulomb_time_constant, physics.gravity
+        v_t, v_n = physics.mu_tangential * g * tau, physics.mu_lateral * g * tau
+        tangential, lateral = _slip_speeds(units, actions, physics)
+        rows.append(
+            {
+                "mu_lateral": physics.mu_lateral,
+                "mu_tangential": physics.mu_tangential,
+                "regularisation_t_mps": v_t,
+                "regularisation_n_mps": v_n,
+                "saturated_t": sum(v > v_t for v in tangential) / len(tangential),
+                "saturated_n": sum(v > v_n for v in lateral) / len(lateral),
+                "max_slip_t_mps": max(tangential),
+                "max_slip_n_mps": max(lateral),
+            }
+        )
+    print("  regime done", file=sys.stderr, flush=True)
+    return rows
+
+
+def convergence(units: int, actions: str) -> list[dict[str, Any]]:
+    rows = []
+    for iterations in ITERATIONS:
+        for hz in HZ:
+            rows.append(measure(units, actions, PhysicsConfig(hz=hz, solver_iterations=iterations)))
+            print(f"  hz={hz:g} it={iterations} done", file=sys.stderr, flush=True)
+    reference = min(rows, key=lambda r: (-r["hz"], -r["solver_iterations"]))
+    for row in rows:
+        gap = math.dist(
+            (row["forward_m"], row["left_m"]), (reference["forward_m"], reference["left_m"])
+        )
+        row["error_vs_reference"] = gap / reference["distance_m"]
+    return rows
+
+
+def spreads(units: int, actions: str) -> list[dict[str, Any]]:
+    rows = []
+    for friction in ("coulomb", "native"):
+        started = time.perf_counter()
+        result = heading_spread(
+            units, actions, yaws=DEFAULT_YAWS, physics=PhysicsConfig(friction=friction)
+        )
+        rows.append(
+            {
+                "friction": friction,
+                "yaws": list(result.yaws),
+                "distances_m": [math.hypot(*d) for d in result.displacements],
+                "heading_changes_deg": [math.degrees(h) for h in result.heading_changes],
+                "spread_m": result.spread_m,
+                "relative_spread": result.relative_spread,
+                "heading_spread_deg": math.degrees(result.heading_spread_rad),
+                "wall_s": time.perf_counter() - started,
+            }
+        )
+        print(f"  spread {friction} done", file=sys.stderr, flush=True)
+    return rows
+
+
+def friction_ratios(units: int, actions: str) -> list[dict[str, Any]]:
+    rows = []
+    base = PhysicsConfig()
+    for mu_l in LATERAL_SCALES:
+        for ratio in RATIOS:
+            physics = replace(base, mu_lateral=mu_l, mu_tangential=mu_l / ratio)
+            row = measure(units, actions, physics)
+            row["ratio"] = ratio
+            row["per_step_m"] = row["distance_m"] / len(actions)
+            rows.append(row)
+        print(f"  friction mu_l={mu_l:g} done", file=sys.stderr, flush=True)
+    return rows
+
+
+def _table(headers: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def report(results: dict[str, Any]) -> str:
+    out = [
+        f"N = {results['units']}, {results['steps']} steps of the ±25° bouncing gait, "
+        f"default physics otherwise: {results['defaults']}",
+        "",
+        "### dt and solver convergence (reference: highest hz, most iterations)",
+        "",
+        _table(
+            [
+                "iterations",
+                "hz",
+                "forward m",
+                "left m",
+                "|d| m",
+                "vs ref",
+                "heading °",
+                "residual max m/s",
+                "residual median m/s",
+                "tracking max °",
+                "wall s",
+                "substeps/s",
+            ],
+            [
+                [
+                    str(r["solver_iterations"]),
+                    f"{r['hz']:g}",
+                    f"{r['forward_m']:.4f}",
+                    f"{r['left_m']:.4f}",
+                    f"{r['distance_m']:.4f}",
+                    f"{100 * r['error_vs_reference']:.2f}%",
+                    f"{r['heading_change_deg']:.2f}",
+                    f"{r['residual_max_mps']:.1e}",
+                    f"{r['residual_median_mps']:.1e}",
+                    f"{r['tracking_max_deg']:.1e}",
+                    f"{r['wall_s']:.2f}",
+                    f"{r['substeps_per_s']:.0f}",
+                ]
+                for r in results["convergence"]
+            ],
+        ),
+        "",
+        "### 240 vs 480 Hz, per solver iteration count",
+        "",
+    ]
+    by_key = {(r["hz"], r["solver_iterations"]): r for r in results["convergence"]}
+    pair_rows = []
+    for iterations in ITERATIONS:
+        a, b = by_key.get((240.0, iterations)), by_key.get((480.0, iterations))
+        if a and b:
+            gap = math.dist((a["forward_m"], a["left_m"]), (b["forward_m"], b["left_m"]))
+            pair_rows.append(
+                [
+                    str(iterations),
+                    f"{100 * gap / b['distance_m']:.2f}%",
+                    f"{100 * abs(a['distance_m'] - b['distance_m']) / b['distance_m']:.2f}%",
+                    f"{abs(a['heading_change_deg'] - b['heading_change_deg']):.2f}",
+                ]
+            )
+    out += [
+        _table(
+            ["iterations", "|d240 − d480| / |d480|", "||d240|−|d480|| / |d480|", "Δheading °"],
+            pair_rows,
+        ),
+        "",
+        "### Rotation spread over initial yaws " + str(list(DEFAULT_YAWS)),
+        "",
+        _table(
+            [
+                "friction",
+                "|d| per yaw m",
+                "heading per yaw °",
+                "spread m",
+                "spread / mean",
+                "heading spread °",
+            ],
+            [
+                [
+                    r["friction"],
+                    " ".join(f"{d:.3f}" for d in r["distances_m"]),
+                    " ".join(f"{h:.1f}" for h in r["heading_changes_deg"]),
+                    f"{r['spread_m']:.1e}",
+                    f"{100 * r['relative_spread']:.1f}%",
+                    f"{r['heading_spread_deg']:.1e}",
+                ]
+                for r in results["spread"]
+            ],
+        ),
+        "",
+        "### Displacement per step vs friction ratio (default hz and iterations)",
+        "",
+        _table(
+            [
+                "μ_l",
+                "μ_t",
+                "μ_l/μ_t",
+                "per step m",
+                "heading °",
+                "residual max m/s",
+                "tracking max °",
+            ],
+            [
+                [
+                    f"{r['mu_lateral']:g}",
+                    f"{r['mu_tangential']:g}",
+                    str(r["ratio"]),
+                    f"{r['per_step_m']:.4f}",
+                    f"{r['heading_change_deg']:.1f}",
+                    f"{r['residual_max_mps']:.1e}",
+                    f"{r['tracking_max_deg']:.1e}",
+                ]
+                for r in results["friction"]
+            ],
+        ),
+        "",
+        "### Friction regime of the coulomb law at ratio 100 (fraction of link-substeps "
+        "at the Coulomb cap)",
+        "",
+        _table(
+            [
+                "μ_l",
+                "μ_t",
+                "cap speed t m/s",
+                "cap speed n m/s",
+                "at cap t",
+                "at cap n",
+                "max slip t m/s",
+                "max slip n m/s",
+            ],
+            [
+                [
+                    f"{r['mu_lateral']:g}",
+                    f"{r['mu_tangential']:g}",
+                    f"{r['regularisation_t_mps']:.3g}",
+                    f"{r['regularisation_n_mps']:.3g}",
+                    f"{100 * r['saturated_t']:.1f}%",
+                    f"{100 * r['saturated_n']:.1f}%",
+                    f"{r['max_slip_t_mps']:.3f}",
+                    f"{r['max_slip_n_mps']:.3f}",
+                ]
+                for r in results["regime"]
+            ],
+        ),
+        "",
+        f"Total wall time: {results['wall_s']:.0f} s",
+    ]
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--units", type=int, default=9)
+    parser.add_argument("--steps", type=int, default=40)
+    parser.add_argument("--json", help="also write the raw results to this JSON file")
+    parser.add_argument(
+        "--only",
+        choices=("convergence", "spread", "friction", "regime"),
+        action="append",
+        help="run only these parts (repeatable)",
+    )
+    args = parser.parse_args(argv)
+    parts = args.only or ["convergence", "spread", "friction", "regime"]
+    actions = bouncing_gait(args.steps)
+    started = time.perf_counter()
+    results: dict[str, Any] = {
+        "units": args.units,
+        "steps": args.steps,
+        "actions": actions,
+        "defaults": PhysicsConfig().as_dict(),
+        "convergence": convergence(args.units, actions) if "convergence" in parts else [],
+        "spread": spreads(args.units, actions) if "spread" in parts else [],
+        "friction": friction_ratios(args.units, actions) if "friction" in parts else [],
+        "regime": friction_regime(args.units, actions) if "regime" in parts else [],
+    }
+    results["wall_s"] = time.perf_counter() - started
+    print(report(results))
+    if args.json:
+        atomic_write_text(args.json, json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
