@@ -26,3 +26,24 @@ def compose(pose: Pose, delta: Pose) -> Pose:
     x, y, yaw = pose
     c, s = math.cos(yaw), math.sin(yaw)
     return x + c * delta[0] - s * delta[1], y + s * delta[0] + c * delta[1], yaw + delta[2]
+
+
+def body_points(
+    head: Pose, angles_deg: list[int] | tuple[int, ...], link_length: float
+) -> list[tuple[float, float]]:
+    """Planar outline of the snake from the head pose and joint angles: the head's front
+    end, then every joint, then the tail end (N + 2 points)."""
+    x, y, heading = head
+    half = link_length / 2
+    c, s = math.cos(heading), math.sin(heading)
+    points = [(x + half * c, y + half * s)]
+    rear = (x - half * c, y - half * s)
+    points.append(rear)
+    for angle in angles_deg:
+        heading += math.radians(angle)
+        rear = (
+            rear[0] - link_length * math.cos(heading),
+            rear[1] - link_length * math.sin(heading),
+        )
+        points.append(rear)
+    return points

@@ -88,6 +88,8 @@ class Trainer:
         self._draws: list[float] = []
         self._draw_index = 0
         self.history = History()
+        #: Set (e.g. by a SIGINT handler) to stop at the next trial boundary.
+        self.stop_requested = False
         self.spec = config.robot.unit_spec()
         self.backend = (
             backend
@@ -124,10 +126,10 @@ class Trainer:
         after every ``chunk`` trials (checkpoints, progress bars)."""
         total = self.config.learning.trials if trials is None else trials
         step = chunk or self.config.learning.checkpoint_every
-        while len(self.history) < total:
+        while len(self.history) < total and not self.stop_requested:
             n = min(step - len(self.history) % step, total - len(self.history))
             self.run_trials(n)
-            if on_chunk is not None:
+            if on_chunk is not None and not self.stop_requested:
                 on_chunk(self, n)
         return self
 
@@ -183,6 +185,8 @@ class Trainer:
             return s, dist, rel
 
         for _ in range(count):
+            if self.stop_requested:
+                break
             begin()
             x, y, yaw, node, hl, hv = x0, y0, yaw0, root, 0, 0
             s, _, _ = encode(x, y, yaw, node, 0)

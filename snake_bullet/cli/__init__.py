@@ -21,6 +21,9 @@ COMMANDS = (
     "rollout",
     "markov_check",
     "spaces",
+    "train",
+    "evaluate",
+    "cache",
 )
 
 

@@ -1,0 +1,108 @@
+"""``snake-bullet train``: a headless training run with a progress bar and checkpoints."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from snake_bullet.cli._types import nonnegative_int, positive_int
+
+
+def add_common_config(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="TOML config (default: the paper's values)")
+    p.add_argument("--units", type=positive_int, help="number of units N")
+    p.add_argument("--past", type=nonnegative_int, help="action memory p")
+    p.add_argument("--backend", choices=("cached", "full"), help="simulation backend")
+    p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
+    p.add_argument(
+        "--cache-dir",
+        help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
+    )
+
+
+def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
+    from training.config import load_config
+
+    return load_config(
+        args.config,
+        **{
+            "robot.units": args.units,
+            "encoding.past": args.past,
+            "backend": args.backend,
+            "physics.friction": args.friction,
+            **extra,
+        },
+    )
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train the paper's learner headless",
+        description="Q-learning with propagation of motion; writes a run "
+        "directory with history, Q-table, figures and checkpoints.",
+    )
+    add_common_config(p)
+    p.add_argument("--trials", type=positive_int, help="number of trials")
+    p.add_argument("--seed", type=nonnegative_int, help="RNG seed")
+    p.add_argument("--out", help="run directory (default runs/N<units>-p<past>-s<seed>)")
+    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
+    p.add_argument("--checkpoint-every", type=positive_int, help="trials between checkpoints")
+    p.add_argument("--jobs", type=positive_int, help="workers for the cache pre-fill")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from training.config import load_config
+    from training.run import Interrupted, train
+
+    out = args.out
+    if args.resume and out and args.config is None and (Path(out) / "config.toml").is_file():
+        args.config = str(Path(out) / "config.toml")
+    config = config_from_args(
+        args,
+        **{
+            "learning.trials": args.trials,
+            "learning.seed": args.seed,
+            "learning.checkpoint_every": args.checkpoint_every,
+        },
+    )
+    if out is None:
+        out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
+    del load_config
+    bar = tqdm(
+        total=config.learning.trials, desc="trials", unit="trial", file=sys.stderr, disable=None
+    )
+
+    def progress(done: int, n: int, recent: int) -> None:
+        bar.n = done
+        bar.set_postfix_str(f"successes/50={recent}")
+        bar.refresh()
+
+    try:
+        summary = train(
+            config,
+            out,
+            resume=args.resume,
+            cache_dir=args.cache_dir,
+            jobs=args.jobs,
+            progress=progress,
+        )
+    except Interrupted as exc:
+        bar.close()
+        print(f"snake-bullet train: {exc}", file=sys.stderr)
+        return 130
+    bar.close()
+    greedy = summary["greedy"]
+    print(
+        f"{summary['trials']} trials in {summary.get('wall_s', 0):.1f} s; success rate over "
+        f"the last 10%: {summary['success_rate_last_10pct']:.1%}; greedy policy: "
+        f"{greedy['outcome']} in {greedy['steps']} steps"
+    )
+    print(f"run directory: {out} (learning_curve.png, locomotion.png, summary.json)")
+    return 0

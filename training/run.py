@@ -1,0 +1,272 @@
+"""A training run on disk: config, checkpoints, history, Q-table, summary and figures.
+
+Layout of a run directory::
+
+    config.toml          the resolved config (what --resume compares against)
+    checkpoint.sbc       trainer state at the last trial boundary (checked container)
+    history.csv          trial, outcome, steps, return
+    qtable.npz           the Q-table (checked container around an .npz payload)
+    summary.json         trials, success rate over the last 10%, greedy result
+    learning_curve.png   Fig. 6: successes per 50 trials
+    locomotion.png       Fig. 7: the greedy gait
+
+Every file goes through the atomic writer, so a ``kill -9`` at any moment
+leaves the last checkpoint intact; ``resume`` restarts from it and gives the
+same history as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from snake_bullet.errors import RunDirError
+from snake_bullet.io import atomic_write_text, read_checked_arrays, write_checked_arrays
+from training import plots
+from training.config import TrainConfig, diff_configs, load_config
+from training.qtable import QTable
+from training.task import OUTCOMES, SUCCESS
+from training.trainer import History, Trainer
+
+CHECKPOINT = "checkpoint.sbc"
+CHECKPOINT_KIND, CHECKPOINT_VERSION = "checkpoint", 1
+
+
+def history_csv(history: History) -> str:
+    out = io.StringIO()
+    out.write("trial,outcome,steps,return\n")
+    for i, (o, s, r) in enumerate(
+        zip(history.outcome, history.steps, history.returns, strict=True), start=1
+    ):
+        out.write(f"{i},{OUTCOMES[o]},{s},{r:g}\n")
+    return out.getvalue()
+
+
+def success_rate_last(history: History, fraction: float = 0.1) -> float:
+    n = max(1, math.ceil(len(history) * fraction))
+    return float(history.successes()[-n:].mean()) if len(history) else 0.0
+
+
+def rate_per(history: History, block: int = 1000) -> list[tuple[int, float]]:
+    """Success rate per consecutive block of trials: ``[(last trial, rate), ...]``."""
+    ok = history.successes()
+    return [
+        (min(i + block, len(ok)), float(ok[i : i + block].mean())) for i in range(0, len(ok), block)
+    ]
+
+
+class Run:
+    """One run directory; refuses to overwrite results and to resume a different config."""
+
+    def __init__(self, directory: str | Path, config: TrainConfig, *, resume: bool = False) -> None:
+        self.dir = Path(directory)
+        self.config = config
+        self.checkpoint = self.dir / CHECKPOINT
+        if resume:
+            if not self.checkpoint.is_file():
+                raise RunDirError(f"cannot resume: {str(self.dir)!r} has no {CHECKPOINT}")
+            saved = load_config(self.dir / "config.toml")
+            differing = [k for k in diff_configs(saved, config) if k != "learning.trials"]
+            if differing:
+                raise RunDirError(
+                    f"cannot resume {str(self.dir)!r} with a different config; differing keys: "
+                    + ", ".join(differing)
+                )
+        elif self.dir.exists() and any(self.dir.iterdir()):
+            raise RunDirError(
+                f"run directory {str(self.dir)!r} already exists; pass --resume "
+                "to continue it or choose another --out"
+            )
+        self.resume = resume
+
+    # -- checkpoints --------------------------------------------------------------
+    def save_checkpoint(self, trainer: Trainer) -> None:
+        arrays, meta = trainer.state_arrays()
+        write_checked_arrays(
+            self.checkpoint, arrays, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION, meta=meta
+        )
+        save = getattr(getattr(trainer.backend, "cache", None), "save", None)
+        if save is not None:
+            save()
+
+    def load_checkpoint(self, trainer: Trainer) -> None:
+        arrays, meta = read_checked_arrays(
+            self.checkpoint, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
+        )
+        trainer.load_state_arrays(arrays, meta)
+
+    # -- results ------------------------------------------------------------------
+    def write_results(self, trainer: Trainer, wall_s: float | None = None) -> dict[str, Any]:
+        cfg = trainer.config
+        atomic_write_text(self.dir / "history.csv", history_csv(trainer.history))
+        trainer.qtable.save(self.dir / "qtable.npz")
+        plots.learning_curve(
+            trainer.history.successes(),
+            self.dir / "learning_curve.png",
+            f"N={cfg.robot.units}, p={cfg.encoding.past}, seed={cfg.learning.seed}",
+        )
+        return self.write_evaluation(trainer, wall_s)
+
+    def write_evaluation(self, trainer: Trainer, wall_s: float | None = None) -> dict[str, Any]:
+        cfg = trainer.config
+        greedy = trainer.greedy_rollout()
+        plots.locomotion(
+            greedy,
+            cfg.task.goal,
+            cfg.task.goal_radius,
+            trainer.spec.link_length,
+            cfg.physics.control_dt,
+            self.dir / "locomotion.png",
+            f"greedy policy, N={cfg.robot.units}, p={cfg.encoding.past}",
+        )
+        history = trainer.history
+        outcomes = np.bincount(np.asarray(history.outcome, dtype=int), minlength=4)
+        summary = {
+            "trials": len(history),
+            "success_rate_last_10pct": success_rate_last(history),
+            "success_rate_per_1000": [{"trials": t, "rate": r} for t, r in rate_per(history)],
+            "outcomes": {name: int(outcomes[i]) for i, name in enumerate(OUTCOMES)},
+            "agent_steps": int(sum(history.steps)),
+            "greedy": {
+                "outcome": greedy["outcome"],
+                "steps": greedy["steps"],
+                "final_distance_m": round(greedy["final_distance"], 4),
+            },
+            "qtable": {
+                "kind": trainer.qtable.kind,
+                "states": trainer.qtable.n_states,
+                "memory_bytes": trainer.qtable.memory_bytes,
+                "visited_states": trainer.qtable.visited_states(),
+            },
+            "backend": cfg.backend,
+        }
+        if wall_s is not None:
+            summary["wall_s"] = round(wall_s, 2)
+        atomic_write_text(self.dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+        return summary
+
+
+@contextmanager
+def _stop_on_sigint(trainer: Trainer) -> Iterator[None]:
+    """First Ctrl-C asks the trainer to stop at the next trial boundary."""
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum: int, frame: Any) -> None:
+        trainer.stop_requested = True
+
+    try:
+        signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not in the main thread: leave Ctrl-C alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+class Interrupted(Exception):
+    """Raised after a clean, checkpointed stop on SIGINT."""
+
+
+def train(
+    config: TrainConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    cache_dir: str | None = None,
+    jobs: int | None = None,
+    progress: Callable[[int, int, int], None] | None = None,
+    prefill: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) a training run into ``out``; returns the summary."""
+    run = Run(out, config, resume=resume)
+    start = time.perf_counter()
+    with Trainer(config, cache_dir=cache_dir) as trainer:
+        if resume:
+            run.load_checkpoint(trainer)
+        else:
+            run.dir.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(run.dir / "config.toml", config.to_toml())
+        if prefill and config.backend == "cached":
+            prefill_cache(trainer, jobs)
+
+        def on_chunk(t: Trainer, n: int) -> None:
+            run.save_checkpoint(t)
+            if progress is not None:
+                progress(len(t.history), n, int(t.history.successes()[-50:].sum()))
+
+        trainer.stop_requested = False
+        with _stop_on_sigint(trainer):
+            trainer.learn(on_chunk=on_chunk)
+        if trainer.stop_requested:
+            run.save_checkpoint(trainer)
+            raise Interrupted(
+                f"interrupted after {len(trainer.history)} trials; checkpoint saved. Resume "
+                f"with: snake-bullet train --out {run.dir} --resume"
+            )
+        return run.write_results(trainer, time.perf_counter() - start)
+
+
+def prefill_cache(trainer: Trainer, jobs: int | None = None) -> int:
+    """Simulate every reachable primitive missing from the cache, in parallel."""
+    import os
+
+    from tqdm import tqdm
+
+    from snake_bullet.backends import reachable_pairs
+    from snake_bullet.primitives import fill
+
+    cache = trainer.backend.cache  # type: ignore[attr-defined]
+    todo = cache.missing(reachable_pairs(trainer.graph))
+    if not todo:
+        return 0
+    workers = jobs or os.cpu_count() or 1
+    with tqdm(
+        total=len(todo), desc="filling primitive cache", unit="prim", file=sys.stderr, disable=None
+    ) as bar:
+        count = fill(cache, todo, jobs=workers, progress=bar.update)
+    cache.save()
+    return count
+
+
+def evaluate(
+    directory: str | Path, cache_dir: str | None = None, gif: str | Path | None = None
+) -> dict[str, Any]:
+    """Reload a finished run's Q-table and rewrite its locomotion figure and summary."""
+    run_dir = Path(directory)
+    if not (run_dir / "config.toml").is_file():
+        raise RunDirError(f"{str(run_dir)!r} is not a run directory (no config.toml)")
+    config = load_config(run_dir / "config.toml")
+    run = Run(run_dir, config, resume=True) if (run_dir / CHECKPOINT).is_file() else None
+    with Trainer(config, cache_dir=cache_dir) as trainer:
+        if run is not None:
+            run.load_checkpoint(trainer)
+        if (run_dir / "qtable.npz").is_file():
+            trainer.qtable = QTable.load(run_dir / "qtable.npz", config.learning.qtable_budget_mb)
+        runner = run or Run.__new__(Run)
+        runner.dir, runner.config = run_dir, config
+        summary = runner.write_evaluation(trainer)
+        if gif is not None:
+            from snake_bullet.render import render_rollout_frames, write_gif
+
+            greedy = trainer.greedy_rollout()
+            write_gif(
+                render_rollout_frames(config, greedy["poses"], greedy["shapes"]),
+                gif,
+                fps=2 / config.physics.control_dt,
+            )
+        return summary
+
+
+__all__ = ["SUCCESS", "Interrupted", "Run", "evaluate", "prefill_cache", "train"]
