@@ -75,12 +75,11 @@ def main() -> None:
         f"| full ({args.full_trials} trials, {full_steps} steps in {full_s:.1f} s) | "
         f"{extrapolated / 3600:.1f} h (extrapolated) | {full_rate:,.1f} | 1x |"
     )
-    print(
-        f"full vs cached on the first {args.full_trials} trials: outcomes "
-        f"{'identical' if same else 'DIFFERENT'}, steps {'identical' if same_steps else 'DIFFERENT'}"
-        f" (full {list(zip(full.history.outcome, full.history.steps, strict=True))}, cached "
-        f"{list(zip(cold.history.outcome[: args.full_trials], cold.history.steps[: args.full_trials], strict=True))})"
-    )
+    cached_head = list(zip(cold.history.outcome, cold.history.steps, strict=False))
+    verdict = "identical" if same and same_steps else "DIFFERENT"
+    print(f"full vs cached on the first {args.full_trials} trials: {verdict} outcomes and "
+          f"steps (full {list(zip(full.history.outcome, full.history.steps, strict=True))}, "
+          f"cached {cached_head[: args.full_trials]})")
 
 
 if __name__ == "__main__":
