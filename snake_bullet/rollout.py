@@ -189,3 +189,39 @@ def heading_spread(
         displacements.append(body_frame_displacement(head[0], head[-1]))
         turns.append(head[-1][2] - head[0][2])
     return HeadingSpread(tuple(float(y) for y in yaws), tuple(displacements), tuple(turns))
+
+
+def cached_rollout(
+    units: int,
+    actions: str,
+    *,
+    spec: UnitSpec | None = None,
+    physics: PhysicsConfig | None = None,
+    pose: Pose = (0.0, 0.0, 0.0),
+    cache_dir: str | None = None,
+) -> dict[str, list[list[float]]]:
+    """The same contract as :func:`rollout`, composed from exact motion primitives.
+
+    Joint angles are the commanded ones (the full simulator tracks them to ~2e-4°).
+    """
+    from snake_bullet.backends import CachedBackend
+    from snake_bullet.poses import compose
+    from snake_bullet.primitives import PrimitiveCache
+    from snake_bullet.propagation import ShapeGraph
+
+    spec = spec if spec is not None else UnitSpec.from_urdf()
+    physics = physics if physics is not None else PhysicsConfig()
+    plan_targets(units, actions, limit_deg=spec.joint_limit_deg)  # limit errors before physics
+    graph = ShapeGraph((0,) * units, (-5, 5), round(spec.joint_limit_deg))
+    backend = CachedBackend(PrimitiveCache(spec, units, physics, cache_dir), graph)
+    head, joints = [list(pose)], [[0.0] * units]
+    node, current = graph.root, tuple(float(v) for v in pose)
+    try:
+        for action in parse_action_string(actions):
+            current = compose(current, backend.transition(node, action))  # type: ignore[arg-type]
+            node = graph.successors(node)[action]
+            head.append(list(current))
+            joints.append([float(a) for a in graph.states[node].angles])
+    finally:
+        backend.close()
+    return {"head": head, "joints": joints}

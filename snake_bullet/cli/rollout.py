@@ -37,7 +37,13 @@ def add_parser(subparsers: Any) -> None:
         "--hz", type=positive_float, default=PhysicsConfig.hz, help="physics substeps per second"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    # Later flags (--backend cached|full, --gif) are added here and consumed in _simulate.
+    parser.add_argument(
+        "--backend",
+        choices=("cached", "full"),
+        help="cached: exact motion primitives (default with coulomb friction); "
+        "full: continuous PyBullet (default with native)",
+    )
+    parser.add_argument("--cache-dir", help="primitive cache directory")
     parser.set_defaults(func=run)
 
 
@@ -46,8 +52,16 @@ def _physics(args: argparse.Namespace) -> PhysicsConfig:
 
 
 def _simulate(args: argparse.Namespace, physics: PhysicsConfig) -> dict[str, list[list[float]]]:
-    """The one place that picks how a rollout is computed (today: the full simulation)."""
-    return rollout(args.units, args.actions, physics=physics, pose=(args.x, args.y, args.yaw))
+    """The one place that picks how a rollout is computed."""
+    pose = (args.x, args.y, args.yaw)
+    backend = args.backend or ("cached" if physics.friction == "coulomb" else "full")
+    if backend == "cached":
+        from snake_bullet.rollout import cached_rollout
+
+        return cached_rollout(
+            args.units, args.actions, physics=physics, pose=pose, cache_dir=args.cache_dir
+        )
+    return rollout(args.units, args.actions, physics=physics, pose=pose)
 
 
 def run(args: argparse.Namespace) -> int:
