@@ -83,14 +83,25 @@ class UnitSpec:
     def from_urdf(cls, path: str | os.PathLike[str] | None = None) -> UnitSpec:
         """Read the unit from a URDF with exactly one joint and one bodied link."""
         import yourdfpy  # deferred: it pulls in trimesh
+        from lxml import etree
 
         source = Path(path) if path is not None else default_unit_path()
         if not source.is_file():
             raise URDFError(f"unit URDF {str(source)!r} does not exist")
+        try:  # strict XML first: yourdfpy would log the syntax error and parse in recovery mode
+            root = etree.parse(str(source), etree.XMLParser(remove_blank_text=True)).getroot()
+        except etree.XMLSyntaxError as exc:
+            raise URDFError(f"unit URDF {str(source)!r} is not valid XML: {exc}") from None
+        if root.tag != "robot":
+            raise URDFError(
+                f"unit URDF {str(source)!r}: expected a <robot> root element, got <{root.tag}>"
+            )
         try:
             model = yourdfpy.URDF.load(str(source), load_meshes=False, build_scene_graph=False)
         except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError...
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if isinstance(exc, KeyError):
+                first = f"missing attribute {first}"
             raise URDFError(f"unit URDF {str(source)!r} is malformed: {first}") from None
         return cls._from_robot(model.robot, source)
 
