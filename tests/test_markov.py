@@ -36,8 +36,8 @@ def test_subcommand_registered() -> None:
 
 def test_angle_bin_edges() -> None:
     assert [angle_bin(a, 10) for a in GRID] == [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 4]
-    # Histogram convention: 5° regions put 20° and 25° together in the closed top region.
-    assert [angle_bin(a, 5) for a in GRID] == [*range(10), 9]
+    # 5° (the action step) means the exact head angle: every grid angle is its own region.
+    assert len({angle_bin(a, 5) for a in GRID}) == len(GRID)
     assert len({angle_bin(a, 1) for a in GRID}) == len(GRID)
     # A width that does not divide 2*limit: the last region ends at the limit.
     assert [angle_bin(a, 15) for a in (-25, -11, -10, 4, 5, 19, 20, 25)] == [0, 0, 1, 1, 2, 2, 3, 3]
@@ -73,9 +73,9 @@ def test_result_has_exactly_the_documented_keys() -> None:
         "units": 3,
         "past": 2,
         "angle_bin_deg": 5,
-        "observations": 39,
-        "aliased_observations": 2,
-        "max_shapes_per_observation": 2,
+        "observations": 41,
+        "aliased_observations": 0,
+        "max_shapes_per_observation": 1,
     }
 
 
@@ -134,37 +134,23 @@ def test_paper_prediction_exact_head_angle(units: int, past: int) -> None:
     assert (result["aliased_observations"] == 0) == (past >= units - 1)
 
 
-@pytest.mark.parametrize(
-    ("units", "past"),
-    [
-        pytest.param(
-            n,
-            p,
-            marks=pytest.mark.xfail(
-                p >= n - 1,
-                strict=True,
-                reason="20° and 25° share the closed top 5° region: the head angle is not exact",
-            ),
-        )
-        for n, p in CLAIM
-    ],
-)
+@pytest.mark.parametrize(("units", "past"), CLAIM)
 def test_paper_prediction_5deg_bins(units: int, past: int) -> None:
-    """The prediction as stated: 5° regions, straight start, Markov iff P >= N-1.
-
-    Fails for every P >= N-1 (strict xfail) because of the region convention, not
-    the propagation; see test_5deg_failure_is_only_the_top_region.
-    """
+    """The prediction as stated: 5° (exact head angle), straight start, Markov iff P >= N-1."""
     result = markov_check(units, past, angle_bin_deg=5)
     assert (result["aliased_observations"] == 0) == (past >= units - 1)
 
 
-def test_5deg_failure_is_only_the_top_region() -> None:
-    """For P >= N-1 every aliased 5° observation is a 20°/25° pair, nothing else."""
+def test_histogram_5deg_edges_would_alias_the_top_region() -> None:
+    """Why 5° must mean exact: histogram-style 5° edges put 20° and 25° in one closed top
+    region, and for P >= N-1 every aliased observation is exactly such a pair."""
+    from training.encoding import bin_index
+
+    edges = tuple(range(-25, 26, 5))
     units, past = 4, 3
     groups: dict[tuple[int, tuple[int, ...]], set[int]] = {}
     for state, hist in enumerate_histories(units, past):
-        groups.setdefault((angle_bin(state.angles[0], 5), hist), set()).add(state.angles[0])
+        groups.setdefault((bin_index(edges, state.angles[0]), hist), set()).add(state.angles[0])
     aliased = [heads for heads in groups.values() if len(heads) > 1]
     assert aliased and all(heads == {20, 25} for heads in aliased)
 

@@ -52,19 +52,19 @@ def _check_int(name: str, value: object, minimum: int) -> int:
 def angle_bin(theta_deg: float, bin_deg: float, limit_deg: float = LIMIT_DEG) -> int:
     """Index of the angle region holding ``theta_deg``.
 
-    Regions have width ``bin_deg`` starting at ``-limit``; each is half-open
-    ``[lo, hi)`` except the last, which is closed ``[lo, limit]`` (the
-    ``numpy.histogram`` convention), so the limit itself is in range.  When
-    ``bin_deg`` does not divide ``2*limit`` the last region is narrower and ends
-    at the limit.  Consequence on the 5° grid with ±25°: 10° regions are
-    {-25,-20} {-15,-10} {-5,0} {5,10} {15,20,25}, and 5° regions put 20° and 25°
-    together in the top region; only a region narrower than the 5° action step
-    (e.g. 1°) isolates every grid angle.
+    A width at or below the action step (5°) means the *exact* head angle: every grid
+    angle is its own region, as the paper's "p >= N-1" statement assumes.  Wider
+    regions start at ``-limit``, each half-open ``[lo, hi)`` except the last, which is
+    closed ``[lo, limit]`` (the ``numpy.histogram`` convention of the learner's
+    encoder).  On the 5° grid with ±25°, 10° regions are {-25,-20} {-15,-10} {-5,0}
+    {5,10} {15,20,25}: the paper's bins.
     """
     if isinstance(bin_deg, bool) or not isinstance(bin_deg, int | float) or not bin_deg > 0:
         raise ConfigError(expected("angle bin width (deg)", "a number > 0", bin_deg))
     if not -limit_deg <= theta_deg <= limit_deg:
         raise ConfigError(expected("joint angle (deg)", f"within ±{limit_deg}", theta_deg))
+    if bin_deg <= math.gcd(*ACTIONS):
+        return round(theta_deg + limit_deg)
     count = max(1, math.ceil(2 * limit_deg / bin_deg))
     return min(int((theta_deg + limit_deg) // bin_deg), count - 1)
 
@@ -161,6 +161,8 @@ def _starts(
 
 def _bins(theta: np.ndarray, bin_deg: float, limit_deg: int) -> np.ndarray:
     """Vectorised :func:`angle_bin` (inputs already within the limit)."""
+    if bin_deg <= math.gcd(*ACTIONS):  # exact head angle, as in angle_bin
+        return (theta + limit_deg).astype(np.int64)
     count = max(1, math.ceil(2 * limit_deg / bin_deg))
     return np.minimum((theta + limit_deg) // bin_deg, count - 1).astype(np.int64)
 
@@ -226,7 +228,8 @@ def _count_numpy(
     older = max(0, units - 1 - past)
     offsets, full = _history_codes(past, n_actions)
     codes = offsets[-1] + full
-    n_bins = max(1, math.ceil(2 * LIMIT_DEG / bin_deg))
+    n_bins = (2 * LIMIT_DEG + 1 if bin_deg <= math.gcd(*ACTIONS)
+              else max(1, math.ceil(2 * LIMIT_DEG / bin_deg)))
     if (base**units * pend_base**older * full) >= 2**62 or n_bins * codes * base**units >= 2**62:
         return None
     deltas = np.array(ACTIONS, dtype=np.int8)
