@@ -33,6 +33,11 @@ def _finite(name: str, value: object) -> float:
     return float(value)
 
 
+def _sequence(name: str, value: object) -> None:
+    if not isinstance(value, tuple | list):
+        raise ConfigError(expected(name, "a list", value))
+
+
 def _int(name: str, value: object, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ConfigError(expected(name, f"an integer >= {minimum}", value))
@@ -53,15 +58,22 @@ class RobotConfig:
     unit_urdf: str | None = None
 
     def __post_init__(self) -> None:
-        validate_units(self.units)
+        try:
+            validate_units(self.units)
+        except ConfigError:
+            raise ConfigError(expected("robot.units", "an integer >= 1", self.units)) from None
+        self.unit_spec()  # the overrides, checked against the unit file's other values
 
     def unit_spec(self) -> UnitSpec:
-        return UnitSpec.from_urdf(self.unit_urdf).with_overrides(
-            link_length=self.link_length,
-            radius=self.radius,
-            mass=self.mass,
-            joint_limit_deg=self.joint_limit_deg,
-        )
+        try:
+            return UnitSpec.from_urdf(self.unit_urdf).with_overrides(
+                link_length=self.link_length,
+                radius=self.radius,
+                mass=self.mass,
+                joint_limit_deg=self.joint_limit_deg,
+            )
+        except ConfigError as exc:  # "radius: expected ..." -> "robot.radius: expected ..."
+            raise ConfigError(f"robot.{exc}") from None
 
 
 @dataclass(frozen=True)
@@ -87,6 +99,8 @@ class TaskConfig:
     max_steps: int = 400
 
     def __post_init__(self) -> None:
+        for name in ("start", "goal", "actions_deg", "initial_shape"):
+            _sequence(f"task.{name}", getattr(self, name))
         if len(self.start) != 3:
             raise ConfigError(expected("task.start", "(x, y, heading_deg)", self.start))
         for i, v in enumerate(self.start):
@@ -167,6 +181,7 @@ class EncodingConfig:
         for axis in ("distance", "direction", "angle"):
             edges = getattr(self, f"{axis}_edges")
             regions = getattr(self, f"{axis}_regions")
+            _sequence(f"encoding.{axis}_edges", edges)
             if len(edges) < 2 or any(
                 not math.isfinite(_finite(f"encoding.{axis}_edges", e)) for e in edges
             ):
