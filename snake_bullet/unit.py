@@ -58,7 +58,14 @@ class UnitSpec:
             raise ConfigError(
                 expected("joint_limit_deg", "a value in (0, 180) degrees", self.joint_limit_deg)
             )
-        if len(self.rgba) != 4 or not all(0 <= c <= 1 for c in self.rgba):
+        if (
+            not isinstance(self.rgba, tuple | list)
+            or len(self.rgba) != 4
+            or not all(
+                isinstance(c, int | float) and not isinstance(c, bool) and 0 <= c <= 1
+                for c in self.rgba
+            )
+        ):
             raise ConfigError(expected("rgba", "four values in [0, 1]", self.rgba))
 
     @property
