@@ -73,7 +73,12 @@ class PhysicsConfig:
                 raise ConfigError(expected(name, "a finite number > 0", value))
         for name in ("settle_duration", "velocity_gain"):
             value = getattr(self, name)
-            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or value < 0
+            ):
                 raise ConfigError(expected(name, "a finite number >= 0", value))
         if (
             isinstance(self.solver_iterations, bool)
