@@ -44,6 +44,9 @@ def add_parser(subparsers: Any) -> None:
         "full: continuous PyBullet (default with native)",
     )
     parser.add_argument("--cache-dir", help="primitive cache directory")
+    parser.add_argument(
+        "--gif", metavar="PATH", help="also write the rollout as an animated GIF (TinyRenderer)"
+    )
     parser.set_defaults(func=run)
 
 
@@ -64,9 +67,20 @@ def _simulate(args: argparse.Namespace, physics: PhysicsConfig) -> dict[str, lis
     return rollout(args.units, args.actions, physics=physics, pose=pose)
 
 
+def _write_gif(args: argparse.Namespace, result: dict[str, list[list[float]]]) -> None:
+    from snake_bullet.render import render_frames, write_gif
+    from snake_bullet.unit import UnitSpec
+
+    frames = render_frames(UnitSpec.from_urdf(), args.units, result["head"], result["joints"])
+    path = write_gif(frames, args.gif)
+    print(f"wrote {path} ({len(frames)} frames)", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     physics = _physics(args)
     result = _simulate(args, physics)
+    if args.gif:
+        _write_gif(args, result)
     if args.json:
         payload = {
             "units": args.units,

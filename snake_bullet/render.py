@@ -1,0 +1,440 @@
+"""Pictures of the snake: planar body outlines, TinyRenderer frames and animated GIFs.
+
+:func:`body_segments` is pure planar kinematics (no pybullet), for matplotlib
+plots.  :class:`SceneRenderer` owns one PyBullet DIRECT client that is never
+stepped: it holds a ground, the snake and an optional goal disc, poses the
+snake kinematically (``resetBasePositionAndOrientation`` + ``resetJointState``)
+and draws it with the CPU ``ER_TINY_RENDERER``, so it needs no GUI, display or
+GPU.  The cached backend has no live scene at all, and the full backend's
+world is left untouched by rendering.  :func:`render_frames` turns a recorded
+trajectory into frames and :func:`write_gif` writes them with imageio.
+
+Pose convention (``docs/physics.md``): the head pose ``(x, y, yaw)`` is the
+centre of ``link_0`` and the direction it points; joint ``n`` sits one link
+length behind link ``n-1``'s front end and turns link ``n`` by ``θn`` about +z;
+each link's body trails along −x of its frame.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from snake_bullet.errors import ConfigError, expected
+from snake_bullet.io import atomic_write_bytes
+from snake_bullet.poses import Pose
+from snake_bullet.unit import UnitSpec
+
+if TYPE_CHECKING:  # training depends on snake_bullet, not the other way round
+    from training.config import TrainConfig
+
+Point = tuple[float, float]
+Segment = tuple[Point, Point]
+
+#: Small frames keep GIFs at a few hundred kB and TinyRenderer at a few ms a frame.
+DEFAULT_SIZE = (240, 180)
+#: Frames a GIF or a rendered rollout keeps at most (evenly subsampled, ends kept).
+MAX_FRAMES = 120
+GOAL_RGBA = (0.2, 0.75, 0.3, 1.0)
+TRAIL_RGBA = (0.95, 0.75, 0.2, 1.0)
+GROUND_RGBA = (0.93, 0.93, 0.9, 1.0)
+GRID_RGBA = (0.7, 0.7, 0.66, 1.0)
+
+
+# -- planar kinematics ----------------------------------------------------------------
+def body_segments(
+    head_pose: Sequence[float], angles_deg: Sequence[float], link_length: float
+) -> list[Segment]:
+    """Front and back end of every link, head first: ``N + 1`` segments in the plane."""
+    x, y, yaw = (float(v) for v in head_pose)
+    half = link_length / 2.0
+    c, s = math.cos(yaw), math.sin(yaw)
+    segments: list[Segment] = [((x + half * c, y + half * s), (x - half * c, y - half * s))]
+    heading = yaw
+    for angle in angles_deg:
+        heading += math.radians(float(angle))
+        start = segments[-1][1]
+        end = (
+            start[0] - link_length * math.cos(heading),
+            start[1] - link_length * math.sin(heading),
+        )
+        segments.append((start, end))
+    return segments
+
+
+def subsample_indices(count: int, max_frames: int = MAX_FRAMES) -> list[int]:
+    """At most ``max_frames`` evenly spaced indices into ``range(count)``, first and last kept."""
+    if max_frames < 2:
+        raise ConfigError(expected("max_frames", "an integer >= 2", max_frames))
+    if count <= max_frames:
+        return list(range(count))
+    return sorted({round(i * (count - 1) / (max_frames - 1)) for i in range(max_frames)})
+
+
+# -- cameras ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Camera:
+    """A look-at camera south of ``target``: world +x is right, +y is up in the image."""
+
+    target: Point
+    distance: float
+    #: Angle above the ground plane (90° is straight down).
+    elevation_deg: float = 75.0
+    fov_deg: float = 45.0
+
+    def view_matrix(self, client: Any) -> Any:
+        el = math.radians(self.elevation_deg)
+        tx, ty = self.target
+        eye = (tx, ty - self.distance * math.cos(el), self.distance * math.sin(el))
+        up = (0.0, math.sin(el), math.cos(el))  # perpendicular to the line of sight
+        return client.computeViewMatrix(eye, (tx, ty, 0.0), up)
+
+
+def _fit_distance(width: float, height: float, aspect: float, fov_deg: float) -> float:
+    half = math.tan(math.radians(fov_deg) / 2.0)
+    return max(height / (2.0 * half), width / (2.0 * half * aspect))
+
+
+def overview_camera(
+    points: Sequence[Point], aspect: float, margin: float = 0.4, fov_deg: float = 45.0
+) -> Camera:
+    """A fixed camera that frames every point with ``margin`` metres to spare."""
+    if not points:
+        raise ConfigError(expected("points", "at least one point to frame", points))
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    width = max(xs) - min(xs) + 2 * margin
+    height = max(ys) - min(ys) + 2 * margin
+    centre = ((max(xs) + min(xs)) / 2.0, (max(ys) + min(ys)) / 2.0)
+    return Camera(centre, _fit_distance(width, height, aspect, fov_deg), fov_deg=fov_deg)
+
+
+def follow_camera(
+    segments: Sequence[Segment], aspect: float, span: float, fov_deg: float = 45.0
+) -> Camera:
+    """A camera on the body's centroid that shows a ``span`` × ``span`` patch around it."""
+    xs = [p[0] for seg in segments for p in seg]
+    ys = [p[1] for seg in segments for p in seg]
+    centre = (sum(xs) / len(xs), sum(ys) / len(ys))
+    return Camera(centre, _fit_distance(span, span, aspect, fov_deg), fov_deg=fov_deg)
+
+
+def area_around(points: Sequence[Point], pad: float) -> tuple[float, float, float, float]:
+    """``(xmin, xmax, ymin, ymax)`` of ``points`` grown by ``pad`` on every side."""
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    return min(xs) - pad, max(xs) + pad, min(ys) - pad, max(ys) + pad
+
+
+def goal_points(goal: Point | None, radius: float) -> list[Point]:
+    if goal is None:
+        return []
+    gx, gy = goal
+    return [(gx - radius, gy - radius), (gx + radius, gy + radius)]
+
+
+# -- the render scene -------------------------------------------------------------------
+@contextlib.contextmanager
+def _quiet_stdout() -> Any:
+    from snake_bullet.world import _quiet_stdout as quiet
+
+    with quiet():
+        yield
+
+
+class SceneRenderer:
+    """One never-stepped PyBullet client: ground, snake, goal disc and head trail."""
+
+    def __init__(
+        self,
+        spec: UnitSpec,
+        units: int,
+        *,
+        goal: Point | None = None,
+        goal_radius: float = 0.5,
+        width: int = DEFAULT_SIZE[0],
+        height: int = DEFAULT_SIZE[1],
+        area: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0),
+        grid: float = 1.0,
+    ) -> None:
+        import pybullet
+        from pybullet_utils.bullet_client import BulletClient
+
+        from snake_bullet.generator import urdf_text, validate_units
+
+        for name, value in (("width", width), ("height", height)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 8:
+                raise ConfigError(expected(f"render {name}", "an integer >= 8 pixels", value))
+        self.units = validate_units(units)
+        self.spec, self.width, self.height = spec, width, height
+        self.goal, self.goal_radius = goal, goal_radius
+        self._pb = pybullet
+        self._client: Any = None
+        with _quiet_stdout():
+            self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        try:
+            self._build(urdf_text(spec, self.units), area, grid)
+        except BaseException:
+            self.close()
+            raise
+        self._trail: list[int] = []
+        self._trail_shape: int | None = None
+
+    @property
+    def aspect(self) -> float:
+        return self.width / self.height
+
+    @property
+    def client(self) -> Any:
+        if self._client is None:
+            raise ConfigError("this SceneRenderer is closed")
+        return self._client
+
+    def _visual_body(self, position: Sequence[float], **shape: Any) -> int:
+        client = self.client
+        visual = client.createVisualShape(**shape)
+        return client.createMultiBody(
+            baseMass=0.0, baseVisualShapeIndex=visual, basePosition=list(position)
+        )
+
+    def _build(self, urdf: str, area: tuple[float, float, float, float], grid: float) -> None:
+        pb, client = self._pb, self.client
+        # Ground: a large flat slab, with grid lines every ``grid`` metres over ``area``
+        # so that motion reads in a following camera.  Lines cost render time, so
+        # they cover only the area of interest; flat colours keep GIFs small.
+        self._visual_body(
+            (0.0, 0.0, -0.002),
+            shapeType=pb.GEOM_BOX,
+            halfExtents=[200.0, 200.0, 0.001],
+            rgbaColor=GROUND_RGBA,
+        )
+        x0, x1, y0, y1 = area
+        xs = range(math.ceil(x0 / grid), math.floor(x1 / grid) + 1)
+        ys = range(math.ceil(y0 / grid), math.floor(y1 / grid) + 1)
+        half_width = 0.015
+        for k in xs:
+            self._visual_body(
+                (k * grid, (y0 + y1) / 2, 0.0),
+                shapeType=pb.GEOM_BOX,
+                halfExtents=[half_width, (y1 - y0) / 2, 0.0005],
+                rgbaColor=GRID_RGBA,
+            )
+        for k in ys:
+            self._visual_body(
+                ((x0 + x1) / 2, k * grid, 0.0),
+                shapeType=pb.GEOM_BOX,
+                halfExtents=[(x1 - x0) / 2, half_width, 0.0005],
+                rgbaColor=GRID_RGBA,
+            )
+        if self.goal is not None:
+            gx, gy = self.goal
+            self._visual_body(
+                (gx, gy, 0.001),
+                shapeType=pb.GEOM_CYLINDER,
+                radius=self.goal_radius,
+                length=0.002,
+                rgbaColor=GOAL_RGBA,
+            )
+            self._visual_body(
+                (gx, gy, 0.05),
+                shapeType=pb.GEOM_SPHERE,
+                radius=0.05,
+                rgbaColor=(0.1, 0.45, 0.15, 1.0),
+            )
+        with tempfile.TemporaryDirectory(prefix="snake_bullet_render_") as tmp:
+            path = Path(tmp) / f"snake_{self.units}.urdf"
+            path.write_text(urdf, encoding="utf-8")
+            with _quiet_stdout():
+                self.body = client.loadURDF(str(path), [0.0, 0.0, self.spec.radius])
+        self._joints = list(range(client.getNumJoints(self.body)))
+
+    # -- posing -------------------------------------------------------------------------
+    def set_pose(self, head_pose: Sequence[float], angles_deg: Sequence[float]) -> None:
+        """Place the head centre at ``head_pose`` with the given joint angles (degrees)."""
+        if len(angles_deg) != self.units:
+            raise ConfigError(expected("angles", f"{self.units} joint angles", len(angles_deg)))
+        client = self.client
+        x, y, yaw = (float(v) for v in head_pose)
+        orientation = client.getQuaternionFromEuler((0.0, 0.0, yaw))
+        client.resetBasePositionAndOrientation(self.body, (x, y, self.spec.radius), orientation)
+        for joint, angle in zip(self._joints, angles_deg, strict=True):
+            client.resetJointState(self.body, joint, math.radians(float(angle)), 0.0)
+
+    def add_trail_point(self, point: Point) -> None:
+        """Drop a small marker on the ground (the head's path so far)."""
+        pb, client = self._pb, self.client
+        if self._trail_shape is None:
+            self._trail_shape = client.createVisualShape(
+                pb.GEOM_CYLINDER, radius=0.025, length=0.001, rgbaColor=TRAIL_RGBA
+            )
+        self._trail.append(
+            client.createMultiBody(
+                baseMass=0.0,
+                baseVisualShapeIndex=self._trail_shape,
+                basePosition=[point[0], point[1], 0.0015],
+            )
+        )
+
+    def clear_trail(self) -> None:
+        for body in self._trail:
+            self.client.removeBody(body)
+        self._trail = []
+
+    def link_centres(self) -> list[Point]:
+        """Centre of every link as PyBullet places it (for checking :func:`body_segments`)."""
+        client = self.client
+        centres = [tuple(client.getBasePositionAndOrientation(self.body)[0][:2])]
+        for state in client.getLinkStates(self.body, self._joints, computeForwardKinematics=1):
+            centres.append(tuple(state[0][:2]))
+        return [(float(x), float(y)) for x, y in centres]
+
+    # -- drawing ------------------------------------------------------------------------
+    def image(self, camera: Camera) -> np.ndarray:
+        """An ``(height, width, 3)`` uint8 RGB frame from ``camera``."""
+        client = self.client
+        projection = client.computeProjectionMatrixFOV(
+            camera.fov_deg, self.aspect, 0.05, camera.distance * 4.0 + 10.0
+        )
+        _, _, rgba, _, _ = client.getCameraImage(
+            self.width,
+            self.height,
+            viewMatrix=camera.view_matrix(client),
+            projectionMatrix=projection,
+            renderer=self._pb.ER_TINY_RENDERER,
+            lightDirection=[0.4, -0.6, 1.0],
+            shadow=0,
+            flags=self._pb.ER_NO_SEGMENTATION_MASK,
+        )
+        frame = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)
+        return np.ascontiguousarray(frame[:, :, :3])
+
+    def segments(self, head_pose: Sequence[float], angles_deg: Sequence[float]) -> list[Segment]:
+        return body_segments(head_pose, angles_deg, self.spec.link_length)
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def close(self) -> None:
+        """Disconnect the render client; idempotent."""
+        client, self._client = self._client, None
+        if client is not None:
+            with contextlib.suppress(self._pb.error):
+                client.disconnect()
+
+    def __enter__(self) -> SceneRenderer:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+# -- trajectories -> frames -> GIF ------------------------------------------------------
+CAMERAS = ("overview", "follow")
+
+
+def render_frames(
+    spec: UnitSpec,
+    units: int,
+    poses: Sequence[Pose | Sequence[float]],
+    shapes: Sequence[Sequence[float]],
+    *,
+    goal: Point | None = None,
+    goal_radius: float = 0.5,
+    width: int = DEFAULT_SIZE[0],
+    height: int = DEFAULT_SIZE[1],
+    camera: str = "overview",
+    max_frames: int = MAX_FRAMES,
+    trail: bool = True,
+) -> list[np.ndarray]:
+    """One frame per recorded state (subsampled to ``max_frames``), oldest first.
+
+    ``poses[i]`` is the head pose and ``shapes[i]`` the joint angles (degrees) of
+    state ``i``.  ``camera="overview"`` frames the whole path and the goal once;
+    ``"follow"`` keeps the body centred.  ``trail`` marks the head's path so far.
+    """
+    if len(poses) != len(shapes) or not poses:
+        raise ConfigError(
+            expected("poses and shapes", "equally long, non-empty", (len(poses), len(shapes)))
+        )
+    if camera not in CAMERAS:
+        raise ConfigError(expected("camera", f"one of {CAMERAS}", camera))
+    indices = subsample_indices(len(poses), max_frames)
+    link = spec.link_length
+    bodies = [body_segments(poses[i], shapes[i], link) for i in indices]
+    points = [p for segs in bodies for seg in segs for p in seg] + goal_points(goal, goal_radius)
+    span = max(1.5, 1.4 * link * (units + 1))
+    frames: list[np.ndarray] = []
+    with SceneRenderer(
+        spec,
+        units,
+        goal=goal,
+        goal_radius=goal_radius,
+        width=width,
+        height=height,
+        area=area_around(points, span if camera == "follow" else 1.0),
+    ) as scene:
+        fixed = overview_camera(points, scene.aspect) if camera == "overview" else None
+        for i, segs in zip(indices, bodies, strict=True):
+            scene.set_pose(poses[i], shapes[i])
+            if trail:
+                scene.add_trail_point((float(poses[i][0]), float(poses[i][1])))
+            frames.append(scene.image(fixed or follow_camera(segs, scene.aspect, span)))
+    return frames
+
+
+def render_rollout_frames(
+    config: TrainConfig,
+    poses: Sequence[Pose | Sequence[float]],
+    shapes: Sequence[Sequence[float]],
+    **options: Any,
+) -> list[np.ndarray]:
+    """:func:`render_frames` for a run's config (its unit, N, goal and goal radius).
+
+    ``poses``/``shapes`` are e.g. ``Trainer.greedy_rollout()``'s; ``options`` go to
+    :func:`render_frames` (``width``, ``height``, ``camera``, ``max_frames``, ``trail``).
+    """
+    return render_frames(
+        config.robot.unit_spec(),
+        config.robot.units,
+        poses,
+        shapes,
+        goal=config.task.goal,
+        goal_radius=config.task.goal_radius,
+        **options,
+    )
+
+
+def write_gif(
+    frames: Sequence[np.ndarray],
+    path: str | os.PathLike[str],
+    fps: float = 8.0,
+    max_frames: int = MAX_FRAMES,
+) -> Path:
+    """Write ``frames`` as a looping animated GIF (imageio), atomically; returns the path.
+
+    More than ``max_frames`` frames are evenly subsampled (first and last kept),
+    so a 400-step rollout stays a small file.
+    """
+    import imageio.v3 as iio
+
+    if not frames:
+        raise ConfigError(expected("frames", "at least one frame", len(frames)))
+    if not (isinstance(fps, int | float) and math.isfinite(fps) and fps > 0):
+        raise ConfigError(expected("fps", "a number > 0", fps))
+    stack = np.stack(
+        [np.asarray(frames[i], dtype=np.uint8) for i in subsample_indices(len(frames), max_frames)]
+    )
+    if stack.ndim != 4 or stack.shape[-1] not in (3, 4):
+        raise ConfigError(expected("frames", "(H, W, 3) RGB images", stack.shape[1:]))
+    data = iio.imwrite("<bytes>", stack, extension=".gif", duration=1000.0 / fps, loop=0)
+    return atomic_write_bytes(path, data)
