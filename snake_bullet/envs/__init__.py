@@ -1,0 +1,34 @@
+"""Gymnasium environments: the paper's goal-reaching task as ``SnakeBullet/Reach-v0``.
+
+Registration is one table, swimmer_v5 style: the time limit lives in it
+(``max_episode_steps``, the paper task's step cap of 400), not in the env.
+Importing this package registers the envs and imports only gymnasium; the env
+module (PyBullet, the learner's task) loads when ``gymnasium.make`` builds one.
+
+``import snake_bullet`` registers them too, and ``gymnasium.make
+("snake_bullet:SnakeBullet/Reach-v0")`` imports the package first by itself.
+The ``gymnasium.envs`` entry point in ``pyproject.toml`` names
+:func:`register_envs` for plugin loaders; gymnasium >= 1.0 no longer loads
+such plugins on its own.
+"""
+
+from __future__ import annotations
+
+#: ``(id, entry point, max_episode_steps)`` of every env this package provides.
+ENVS: tuple[tuple[str, str, int], ...] = (
+    ("SnakeBullet/Reach-v0", "snake_bullet.envs.reach:ReachEnv", 400),
+)
+
+
+def register_envs() -> None:
+    """Register every env in :data:`ENVS`; idempotent (no 'overriding' warnings)."""
+    import gymnasium
+
+    for env_id, entry_point, max_episode_steps in ENVS:
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id, entry_point=entry_point, max_episode_steps=max_episode_steps
+            )
+
+
+register_envs()

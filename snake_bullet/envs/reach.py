@@ -1,0 +1,333 @@
+"""``SnakeBullet/Reach-v0``: the paper's goal-reaching task (§6) as a Gymnasium env.
+
+The env is a thin shell around :class:`training.task.ReachTask`, the same
+stepper the trainer's greedy rollout uses, so rewards, penalties and the
+propagation of motion are those of the learner, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+
+from snake_bullet.backends import make_backend
+from snake_bullet.errors import ConfigError, expected
+from training.config import TrainConfig
+from training.encoding import StateEncoder, bin_index
+from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, make_graph
+
+OBS_MODES = ("paper", "continuous")
+CAMERAS = ("overview", "follow")
+#: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
+_NO_CAP = sys.maxsize
+
+
+class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
+    """A modular snake on flat ground steers its head to a goal disc.
+
+    ## Description
+    The paper "Q-learning with propagation of motion" (§6): an ``N``-unit snake
+    (``N`` yaw joints, ``N + 1`` links of 0.2 m) lies straight with its head at
+    the origin pointing to −x; the goal is a disc of radius 0.5 m at (−3, 3).
+    Only the head joint is driven.  Each step (0.5 s of PyBullet physics,
+    anisotropic Coulomb friction) changes the head joint's target by ±5°, and
+    *propagation of motion* hands every joint the change its front neighbour
+    made one step earlier.  The snake slithers; the agent picks when to bend.
+
+    With ``backend="cached"`` a step is an exact rigid displacement looked up in
+    (or simulated once into) the primitive memo, which needs the default
+    ``coulomb`` friction; ``backend="full"`` runs the simulation continuously.
+
+    ## Action Space
+    ``Discrete(2)``: ``0`` turns the head joint by −5°, ``1`` by +5°
+    (``task.actions_deg``; more actions give a larger ``Discrete``).  Joints
+    2..N follow by propagation, never by the agent.
+
+    ## Observation Space
+    ``obs_mode="paper"`` (default): the paper's head-only state as
+    ``MultiDiscrete([6, 10, 6] + [3] * p)``:
+
+    | index | meaning | values |
+    |-------|---------|--------|
+    | 0 | goal distance region, 0.5 m bins over [0, 2.5] m | 0..4, 5 = farther |
+    | 1 | goal direction relative to the head, 20° bins over [−90°, 90°] | 0..8, 9 = else |
+    | 2 | commanded head-joint angle, 10° bins over [−25°, 25°] | 0..4, 5 = else |
+    | 3 + k | head action of ``k + 1`` steps ago (``k = 0`` newest) | 0 = none yet, 1 + action |
+
+    Early in an episode fewer than ``p`` actions exist; their slots hold the extra
+    symbol 0 ("empty"), so start-up histories never alias full ones (the learner's
+    encoder gives them distinct codes for the same reason).  ``info["state"]``
+    is the learner's flat state index of the same observation.
+
+    ``obs_mode="continuous"``: ``Box`` of ``3 + N`` float64 values: the goal
+    distance (m), sin and cos of the goal direction relative to the heading, and
+    the ``N`` commanded joint angles (rad, within ±25°).
+
+    ## Rewards
+    +100 (``reward_goal``) on reaching the goal, −50 (``reward_direction``) when
+    the goal leaves the head's ±90° field of view, −50 (``reward_joint``) for an
+    action that would take any joint beyond ±25° (the snake does not move), and 0
+    otherwise.  ``info`` carries the three terms; ``reward`` is their sum.
+
+    ## Starting State
+    Deterministic: ``task.start`` and ``task.initial_shape`` of the config
+    (straight, head at the origin facing −x).  ``reset(seed=...)`` seeds only
+    ``self.np_random``; ``options`` are not used.
+
+    ## Episode End
+    ``terminated`` on reaching the goal, or on either penalty
+    (``info["outcome"]`` is ``"success"``, ``"penalty_direction"`` or
+    ``"penalty_joint"``).  ``truncated`` after ``max_episode_steps`` steps: by
+    the TimeLimit wrapper (the registration's 400, the paper task's cap), or by
+    the env itself when it is built with ``max_episode_steps`` (then
+    ``info["outcome"] == "timeout"``).  ``config.task.max_steps`` is not used;
+    pass ``max_episode_steps=config.task.max_steps`` to ``gymnasium.make`` to
+    match a run with another cap.
+
+    ## Arguments
+    ``None`` keeps the value of ``config`` (by default the paper's
+    :class:`~training.config.TrainConfig`).
+
+    | argument | default | description |
+    |----------|---------|-------------|
+    | ``units`` | 9 | number of units N |
+    | ``past`` | 8 | head actions p in the observation |
+    | ``goal`` | (−3, 3) | goal centre (m) |
+    | ``friction`` | "coulomb" | ``"coulomb"`` or PyBullet's ``"native"`` (full backend only) |
+    | ``backend`` | "cached" | ``"cached"`` primitive memo or ``"full"`` PyBullet |
+    | ``max_episode_steps`` | ``None`` | the env's own step cap; ``None`` leaves it to TimeLimit |
+    | ``obs_mode`` | "paper" | ``"paper"`` or ``"continuous"`` |
+    | ``render_mode`` | ``None`` | ``"rgb_array"``: TinyRenderer frames, no GUI or GPU |
+    | ``config`` | ``TrainConfig()`` | every other parameter (unit, physics, bins, rewards) |
+    | ``cache_dir`` | user cache | where the primitive memo lives |
+    | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` |
+    | ``width``, ``height`` | 240, 180 | frame size in pixels |
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
+
+    def __init__(
+        self,
+        units: int | None = None,
+        past: int | None = None,
+        goal: tuple[float, float] | None = None,
+        friction: str | None = None,
+        backend: str | None = None,
+        max_episode_steps: int | None = None,
+        obs_mode: str = "paper",
+        render_mode: str | None = None,
+        config: TrainConfig | None = None,
+        cache_dir: str | None = None,
+        camera: str = "overview",
+        width: int = 240,
+        height: int = 180,
+    ) -> None:
+        if obs_mode not in OBS_MODES:
+            raise ConfigError(expected("obs_mode", f"one of {OBS_MODES}", obs_mode))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            modes = tuple(self.metadata["render_modes"])
+            raise ConfigError(expected("render_mode", f"None or one of {modes}", render_mode))
+        if camera not in CAMERAS:
+            raise ConfigError(expected("camera", f"one of {CAMERAS}", camera))
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int)
+            or max_episode_steps < 1
+        ):
+            raise ConfigError(
+                expected("max_episode_steps", "None or an integer >= 1", max_episode_steps)
+            )
+        overrides: dict[str, Any] = {}
+        for key, value in (
+            ("robot.units", units),
+            ("encoding.past", past),
+            ("task.goal", None if goal is None else tuple(float(g) for g in goal)),
+            ("physics.friction", friction),
+            ("backend", backend),
+        ):
+            if value is not None:
+                overrides[key] = value
+        base = config if config is not None else TrainConfig()
+        #: The run's parameters.  ``task.max_steps`` is not used: truncation is the
+        #: TimeLimit wrapper's or ``max_episode_steps``'s.
+        self.config = base.replace(**overrides) if overrides else base
+        self.obs_mode, self.render_mode, self.camera = obs_mode, render_mode, camera
+        self.width, self.height = width, height
+        self._max_steps = max_episode_steps
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.physics.control_dt}
+
+        cfg = self.config
+        self.spec_unit = cfg.robot.unit_spec()
+        self.graph = make_graph(cfg)
+        self.encoder = StateEncoder(cfg.encoding, len(cfg.task.actions_deg))
+        backend_impl = make_backend(
+            cfg.backend,
+            self.spec_unit,
+            cfg.robot.units,
+            cfg.physics,
+            self.graph,
+            cfg.task.start_pose,
+            cache_dir,
+        )
+        try:
+            # The task never times out by itself: truncation is the wrapper's, or ours.
+            uncapped = cfg.replace(**{"task.max_steps": _NO_CAP})
+            self.task = ReachTask(uncapped, backend_impl, self.graph, self.encoder)
+        except BaseException:
+            backend_impl.close()
+            raise
+        self._renderer: Any = None
+        self._needs_reset = True
+
+        n_actions = len(cfg.task.actions_deg)
+        self.action_space = spaces.Discrete(n_actions)
+        enc = cfg.encoding
+        if obs_mode == "paper":
+            nvec = [enc.distance_regions, enc.direction_regions, enc.angle_regions]
+            nvec += [n_actions + 1] * enc.past
+            self.observation_space = spaces.MultiDiscrete(np.array(nvec, dtype=np.int64))
+        else:
+            limit = math.radians(cfg.task.joint_limit_deg)
+            n = cfg.robot.units
+            low = np.array([0.0, -1.0, -1.0] + [-limit] * n, dtype=np.float64)
+            high = np.array([np.inf, 1.0, 1.0] + [limit] * n, dtype=np.float64)
+            self.observation_space = spaces.Box(low, high, dtype=np.float64)
+
+    # -- observations -------------------------------------------------------------------
+    def history_slots(self) -> list[int]:
+        """The last ``p`` actions, newest first, as ``1 + index`` (0 = not taken yet)."""
+        length, value = self.task.history
+        n_actions = len(self.config.task.actions_deg)
+        return [
+            (value // n_actions**k) % n_actions + 1 if k < length else 0
+            for k in range(self.config.encoding.past)
+        ]
+
+    def _obs(self) -> np.ndarray:
+        distance, direction = self.task.observation()
+        if self.obs_mode == "paper":
+            enc = self.encoder
+            bins = [
+                bin_index(enc.distance_edges, distance),
+                bin_index(enc.direction_edges, direction),
+                bin_index(enc.angle_edges, self.task.angles[0]),
+            ]
+            return np.array(bins + self.history_slots(), dtype=np.int64)
+        rad = math.radians(direction)
+        angles = [math.radians(a) for a in self.task.angles]
+        return np.array([distance, math.sin(rad), math.cos(rad), *angles], dtype=np.float64)
+
+    def _info(self, terms: dict[str, float], outcome: int | None) -> dict[str, Any]:
+        distance, direction = self.task.observation()
+        return {
+            "reward_goal": terms["goal"],
+            "reward_direction": terms["direction"],
+            "reward_joint": terms["joint"],
+            "outcome": None if outcome is None else OUTCOMES[outcome],
+            "is_success": outcome == SUCCESS,
+            "state": self.task.state(),
+            "distance": distance,
+            "direction_deg": direction,
+            "pose": self.task.pose,
+            "angles": self.task.angles,
+            "steps": self.task.steps,
+        }
+
+    # -- the Gymnasium API --------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.task.reset()
+        self._needs_reset = False
+        if self._renderer is not None:
+            self._renderer.clear_trail()
+        zero = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
+        return self._obs(), self._info(zero, None)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step(), and again after an episode ends")
+        if not self.action_space.contains(action):
+            raise ConfigError(expected("action", f"an element of {self.action_space}", action))
+        result = self.task.step(int(action))
+        terminated = result.outcome is not None
+        truncated = (
+            not terminated and self._max_steps is not None and self.task.steps >= self._max_steps
+        )
+        outcome = TIMEOUT if truncated else result.outcome
+        if terminated or truncated:
+            self._needs_reset = True
+        return (
+            self._obs(),
+            float(result.reward),
+            terminated,
+            truncated,
+            self._info(result.terms, outcome),
+        )
+
+    # -- rendering ----------------------------------------------------------------------
+    def _scene(self) -> Any:
+        if self._renderer is None:
+            from snake_bullet.render import SceneRenderer, area_around, body_segments
+
+            cfg = self.config
+            gx, gy = cfg.task.goal
+            r = cfg.task.goal_radius
+            start = body_segments(
+                cfg.task.start_pose, cfg.task.shape(cfg.robot.units), self.spec_unit.link_length
+            )
+            self._frame_points = [p for seg in start for p in seg]
+            self._frame_points += [(gx - r, gy - r), (gx + r, gy + r)]
+            self._renderer = SceneRenderer(
+                self.spec_unit,
+                cfg.robot.units,
+                goal=cfg.task.goal,
+                goal_radius=r,
+                width=self.width,
+                height=self.height,
+                area=area_around(self._frame_points, 3.0),
+            )
+        return self._renderer
+
+    def render(self) -> np.ndarray | None:
+        """An ``(height, width, 3)`` uint8 frame of the current state (``rgb_array``)."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "ReachEnv.render() called without a render_mode; "
+                'pass render_mode="rgb_array" to gymnasium.make'
+            )
+            return None
+        from snake_bullet.render import follow_camera, overview_camera
+
+        scene = self._scene()
+        world = getattr(self.task.backend, "world", None)
+        if world is not None:  # the full backend: draw the live, measured body
+            pose, angles = world.head_pose(), world.joint_angles_deg()
+        else:
+            pose, angles = self.task.pose, self.task.angles
+        scene.set_pose(pose, angles)
+        scene.add_trail_point((pose[0], pose[1]))
+        segments = scene.segments(pose, angles)
+        if self.camera == "overview":
+            view = overview_camera(self._frame_points, scene.aspect, margin=0.6)
+        else:
+            body = self.spec_unit.link_length * (self.config.robot.units + 1)
+            view = follow_camera(segments, scene.aspect, max(1.5, 1.4 * body))
+        return scene.image(view)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        task = getattr(self, "task", None)
+        if task is not None:
+            task.backend.close()
+            self.task = None  # type: ignore[assignment]
+        super().close()
