@@ -119,11 +119,6 @@ def test_empty_sparse_round_trip(tmp_path):
     assert QTable.load(table.save(tmp_path / "e.npz"), TINY_BUDGET).equals(table)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="QTable.load ignores the saved kind: a valid sparse file loaded under a budget "
-    "that makes the table dense raises CorruptFileError('dense Q-table ... got None')",
-)
 def test_load_honours_the_saved_kind(tmp_path):
     table = _filled("sparse")
     loaded = QTable.load(table.save(tmp_path / "q.npz"))  # default budget: would be dense

@@ -346,11 +346,6 @@ def test_dense_and_sparse_tables_learn_identically():
     assert _table(dense) == _table(sparse)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="QTable.visited_states counts states with a non-zero entry when dense but states "
-    "with any stored entry (including updates that left 0.0) when sparse: 128 vs 153 here",
-)
 def test_visited_states_does_not_depend_on_the_table_kind():
     dense, _ = steering_trainer(learner_config(), gain=0.3)
     sparse, _ = steering_trainer(
@@ -446,14 +441,7 @@ def test_checkpoint_round_trip_mid_run(tmp_path, budget, first):
 @pytest.mark.parametrize(
     "budget",
     [
-        pytest.param(
-            256.0,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="Trainer.state_arrays returns the live dense Q array (q_dense is "
-                "qtable._array, not a copy): trials run after the snapshot change it",
-            ),
-        ),
+        256.0,
         TINY_BUDGET,
     ],
 )

@@ -28,11 +28,16 @@ class _SparseValues(dict[int, float]):
 
 
 class QTable:
-    def __init__(self, n_states: int, n_actions: int, budget_mb: float = 256.0) -> None:
+    def __init__(self, n_states: int, n_actions: int, budget_mb: float = 256.0,
+                 kind: str | None = None) -> None:
         self.n_states = int(n_states)
         self.n_actions = int(n_actions)
         self.dense_bytes = self.n_states * self.n_actions * 8
-        self.kind = "dense" if self.dense_bytes <= budget_mb * 2**20 else "sparse"
+        if kind is None:
+            kind = "dense" if self.dense_bytes <= budget_mb * 2**20 else "sparse"
+        if kind not in ("dense", "sparse"):
+            raise CorruptFileError(expected("Q-table kind", "'dense' or 'sparse'", kind))
+        self.kind = kind
         self._array: np.ndarray | None = None
         self.values: Any
         if self.kind == "dense":
@@ -58,9 +63,10 @@ class QTable:
         return len(self.values) * 100  # ~ dict slot + int key + float value
 
     def visited_states(self) -> int:
+        """States with a non-zero Q entry (the same definition for both kinds)."""
         if self._array is not None:
             return int(np.count_nonzero(self._array.reshape(-1, self.n_actions).any(axis=1)))
-        return len({k // self.n_actions for k in self.values})
+        return len({k // self.n_actions for k, v in self.values.items() if v != 0.0})
 
     def describe(self) -> str:
         return (
@@ -72,7 +78,7 @@ class QTable:
     # -- persistence --------------------------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
         if self._array is not None:
-            return {"dense": self._array}
+            return {"dense": self._array.copy()}  # a snapshot, not the live table
         keys = np.fromiter(self.values.keys(), dtype=np.int64, count=len(self.values))
         vals = np.fromiter(self.values.values(), dtype=np.float64, count=len(self.values))
         order = np.argsort(keys)
@@ -105,7 +111,8 @@ class QTable:
     @classmethod
     def load(cls, path: str | os.PathLike[str], budget_mb: float = 256.0) -> QTable:
         arrays, meta = read_checked_arrays(path, kind=FORMAT, version=VERSION)
-        table = cls(meta["n_states"], meta["n_actions"], budget_mb)
+        # The file's kind wins: a sparse table stays sparse under any budget.
+        table = cls(meta["n_states"], meta["n_actions"], budget_mb, kind=meta.get("kind"))
         table.load_arrays(arrays)
         return table
 
