@@ -20,6 +20,8 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
+import shutil
 import signal
 import sys
 import time
@@ -89,11 +91,38 @@ class Run:
             )
         self.resume = resume
 
+    def create(self, trainer: Trainer) -> None:
+        """Create the directory all at once with ``config.toml`` and a trial-0 checkpoint.
+
+        Both are written into a hidden sibling that is then renamed, so a crash leaves
+        either no run directory or one that ``--resume`` accepts, never one that refuses
+        both a fresh start and a resume.
+        """
+        self.dir.parent.mkdir(parents=True, exist_ok=True)
+        staging = self.dir.parent / f".{self.dir.name}.{os.getpid()}-{time.time_ns()}.new"
+        staging.mkdir()
+        try:
+            atomic_write_text(staging / "config.toml", self.config.to_toml())
+            self.save_checkpoint(trainer, staging / CHECKPOINT)
+            try:
+                os.rename(staging, self.dir)  # replaces an empty directory, never a full one
+            except OSError as exc:
+                raise RunDirError(
+                    f"cannot create run directory {str(self.dir)!r}: {exc.strerror or exc}"
+                ) from None
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+
     # -- checkpoints --------------------------------------------------------------
-    def save_checkpoint(self, trainer: Trainer) -> None:
+    def save_checkpoint(self, trainer: Trainer, path: Path | None = None) -> None:
         arrays, meta = trainer.state_arrays()
         write_checked_arrays(
-            self.checkpoint, arrays, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION, meta=meta
+            path or self.checkpoint,
+            arrays,
+            kind=CHECKPOINT_KIND,
+            version=CHECKPOINT_VERSION,
+            meta=meta,
         )
         save = getattr(getattr(trainer.backend, "cache", None), "save", None)
         if save is not None:
@@ -195,11 +224,10 @@ def train(
     with Trainer(config, cache_dir=cache_dir) as trainer:
         if resume:
             run.load_checkpoint(trainer)
-        else:
-            run.dir.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(run.dir / "config.toml", config.to_toml())
         if prefill and config.backend == "cached":
             prefill_cache(trainer, jobs)
+        if not resume:  # only now: a failed start (cache, physics) leaves nothing behind
+            run.create(trainer)
 
         def on_chunk(t: Trainer, n: int) -> None:
             run.save_checkpoint(t)
@@ -207,15 +235,24 @@ def train(
                 progress(len(t.history), n, int(t.history.successes()[-50:].sum()))
 
         trainer.stop_requested = False
-        with _stop_on_sigint(trainer):
-            trainer.learn(on_chunk=on_chunk)
-        if trainer.stop_requested:
-            run.save_checkpoint(trainer)
-            raise Interrupted(
-                f"interrupted after {len(trainer.history)} trials; checkpoint saved. Resume "
-                f"with: snake-bullet train --out {run.dir} --resume"
+        try:
+            with _stop_on_sigint(trainer):
+                trainer.learn(on_chunk=on_chunk)
+            if trainer.stop_requested:
+                run.save_checkpoint(trainer)
+                raise Interrupted(
+                    f"interrupted after {len(trainer.history)} trials; checkpoint saved. Resume "
+                    f"with: snake-bullet train --out {run.dir} --resume"
+                )
+            return run.write_results(trainer, time.perf_counter() - start)
+        except KeyboardInterrupt:  # outside the trial loop (a checkpoint write, the results)
+            _, meta = read_checked_arrays(
+                run.checkpoint, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
             )
-        return run.write_results(trainer, time.perf_counter() - start)
+            raise Interrupted(
+                f"interrupted; the checkpoint at {meta['trials_done']} trials is kept. Resume "
+                f"with: snake-bullet train --out {run.dir} --resume"
+            ) from None
 
 
 def prefill_cache(trainer: Trainer, jobs: int | None = None) -> int:
