@@ -38,7 +38,8 @@ class CachedBackend:
 
     def __init__(self, cache: PrimitiveCache, graph: ShapeGraph) -> None:
         self.cache, self.graph = cache, graph
-        self._memo: dict[int, Pose] = {}
+        #: (node * n_actions + action) -> displacement; the trainer reads it directly.
+        self.memo: dict[int, Pose] = {}
         self._actions = len(graph.actions)
 
     def begin_trial(self) -> None:
@@ -46,11 +47,11 @@ class CachedBackend:
 
     def transition(self, node: int, action: int) -> Pose:
         key = node * self._actions + action
-        delta = self._memo.get(key)
+        delta = self.memo.get(key)
         if delta is None:
             succ = self.graph.successors(node)[action]
             delta = self.cache.get(self.graph.states[node].angles, self.graph.states[succ].angles)
-            self._memo[key] = delta
+            self.memo[key] = delta
         return delta
 
     def close(self) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from snake_bullet.backends import Backend, make_backend
 from snake_bullet.errors import CorruptFileError, expected
 from training.config import TrainConfig
-from training.encoding import StateEncoder, goal_observation
+from training.encoding import StateEncoder, bin_index, goal_observation
 from training.qtable import QTable
 from training.task import (
     PENALTY_DIRECTION,
@@ -143,12 +143,17 @@ class Trainer:
         goal_r, dir_lim, max_steps = task.goal_radius, task.direction_limit_deg, task.max_steps
         r_goal, r_dir, r_joint = task.reward_goal, task.penalty_direction, task.penalty_joint
         d_edges, r_edges, a_edges = enc.distance_edges, enc.direction_edges, enc.angle_edges
-        d_last, r_last, a_last = len(d_edges) - 1, len(r_edges) - 1, len(a_edges) - 1
+        d_last, r_last = len(d_edges) - 1, len(r_edges) - 1
         _, n_dir, n_ang, n_hist = enc.shape
         offsets, past, wrap = enc.history.offsets, enc.config.past, n_actions**enc.config.past
-        graph, successors, states = self.graph, self.graph.successors, self.graph.states
-        root = graph.root
+        graph = self.graph
+        successors, nxt, states, root = graph.successors, graph.next, graph.states, graph.root
         transition, begin = self.backend.transition, self.backend.begin_trial
+        # Backends that memoise expose their memo; others are asked on every step.
+        memo = getattr(self.backend, "memo", None)
+        if memo is None:
+            memo = {}
+        memo_get = memo.get
         cos, sin, atan2, hypot, exp, degrees = (
             math.cos,
             math.sin,
@@ -157,39 +162,21 @@ class Trainer:
             math.exp,
             math.degrees,
         )
-        angle_bin: dict[int, int] = {}
+        angle_codes: list[int] = []  # per node: its head-angle bin times n_hist
+        d_lo, d_hi, r_lo, r_hi = d_edges[0], d_edges[d_last], r_edges[0], r_edges[r_last]
+        stride_d, stride_r = n_dir * n_ang * n_hist, n_ang * n_hist
+        # Every trial starts in the same state; the readable encoder computes it once.
+        s_start = enc.index(*goal_observation(x0, y0, yaw0, task.goal), states[root].angles[0], 0)
         draws, di = self._draws, self._draw_index
         hist = self.history
         out_o, out_s, out_r = hist.outcome.append, hist.steps.append, hist.returns.append
-
-        def binned(edges: tuple[float, ...], last: int, v: float) -> int:
-            if not v >= edges[0] or v > edges[last]:
-                return last
-            i = bisect_right(edges, v) - 1
-            return last - 1 if i == last else i
-
-        def encode(
-            x: float, y: float, yaw: float, node: int, code: int
-        ) -> tuple[int, float, float]:
-            dxg, dyg = gx - x, gy - y
-            dist = hypot(dxg, dyg)
-            rel = degrees(atan2(dyg, dxg) - yaw) % 360.0
-            if rel > 180.0:
-                rel -= 360.0
-            ab = angle_bin.get(node)
-            if ab is None:
-                ab = angle_bin[node] = binned(a_edges, a_last, states[node].angles[0])
-            s = (
-                (binned(d_edges, d_last, dist) * n_dir + binned(r_edges, r_last, rel)) * n_ang + ab
-            ) * n_hist + code
-            return s, dist, rel
 
         for _ in range(count):
             if self.stop_requested:
                 break
             begin()
             x, y, yaw, node, hl, hv = x0, y0, yaw0, root, 0, 0
-            s, _, _ = encode(x, y, yaw, node, 0)
+            s, code = s_start, 0
             ret, outcome, steps = 0.0, TIMEOUT, 0
             while steps < max_steps:
                 steps += 1
@@ -213,11 +200,17 @@ class Trainer:
                         if threshold < acc:
                             a = k
                             break
-                succ = successors(node)[a]
+                succ_row = nxt[node]
+                if succ_row is None:
+                    succ_row = successors(node)
+                succ = succ_row[a]
                 if succ < 0:
                     r, outcome, target = r_joint, PENALTY_JOINT, r_joint
                 else:
-                    dx, dy, dth = transition(node, a)
+                    delta = memo_get(node * n_actions + a)
+                    if delta is None:
+                        delta = transition(node, a)
+                    dx, dy, dth = delta
                     c, sn = cos(yaw), sin(yaw)
                     x, y, yaw = x + c * dx - sn * dy, y + sn * dx + c * dy, yaw + dth
                     node = succ
@@ -225,12 +218,35 @@ class Trainer:
                         hl, hv = hl + 1, hv * n_actions + a
                     else:
                         hv = (hv * n_actions + a) % wrap
-                    s2, dist, rel = encode(x, y, yaw, node, offsets[hl] + hv)
+                    code = offsets[hl] + hv
+                    # -- encode the next state (same as above, kept inline for speed) --
+                    dxg, dyg = gx - x, gy - y
+                    dist = hypot(dxg, dyg)
+                    rel = degrees(atan2(dyg, dxg) - yaw) % 360.0
+                    if rel > 180.0:
+                        rel -= 360.0
                     if dist <= goal_r:
                         r, outcome, target = r_goal, SUCCESS, r_goal
                     elif rel > dir_lim or rel < -dir_lim:
                         r, outcome, target = r_dir, PENALTY_DIRECTION, r_dir
                     else:
+                        if dist < d_lo or dist > d_hi:
+                            db = d_last
+                        else:
+                            db = bisect_right(d_edges, dist) - 1
+                            if db == d_last:
+                                db -= 1
+                        if not rel >= r_lo or rel > r_hi:
+                            rb = r_last
+                        else:
+                            rb = bisect_right(r_edges, rel) - 1
+                            if rb == r_last:
+                                rb -= 1
+                        while len(angle_codes) <= node:
+                            angle_codes.append(
+                                bin_index(a_edges, states[len(angle_codes)].angles[0]) * n_hist
+                            )
+                        s2 = db * stride_d + rb * stride_r + angle_codes[node] + code
                         b2 = s2 * n_actions
                         best = q[b2]
                         for k in range(1, n_actions):
