@@ -38,6 +38,15 @@ def _suggest(key: str, known: list[str]) -> str:
     return f"; did you mean {close[0]!r}?" if close else f"; known keys: {', '.join(known)}"
 
 
+def _tuple(values: Any, args: tuple[Any, ...]) -> tuple[Any, ...]:
+    """Lists become tuples; ints in float slots become floats, so equal configs hash equal."""
+    kinds = [args[0]] * len(values) if len(args) == 2 and args[1] is Ellipsis else list(args)
+    return tuple(
+        float(v) if k is float and isinstance(v, int) and not isinstance(v, bool) else v
+        for v, k in zip(values, kinds + [None] * len(values), strict=False)
+    )
+
+
 def _coerce(value: Any, hint: Any, where: str) -> Any:
     origin = typing.get_origin(hint)
     if dataclasses.is_dataclass(hint) and isinstance(hint, type):
@@ -47,11 +56,11 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
             raise ConfigError(expected(where, "a table", value))
         return from_mapping(hint, value, where)
     if origin is tuple and isinstance(value, list | tuple):
-        return tuple(value)
+        return _tuple(value, typing.get_args(hint))
     if origin in (types.UnionType, typing.Union):
         for option in typing.get_args(hint):
             if typing.get_origin(option) is tuple and isinstance(value, list | tuple):
-                return tuple(value)
+                return _tuple(value, typing.get_args(option))
     if hint is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     return value

@@ -86,11 +86,6 @@ def test_ints_are_accepted_for_floats(tmp_path):
     assert config.learning.temperature == 2.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="digest is not a function of the config's value: TOML ints in a float tuple "
-    "(goal = [-3, 3]) stay ints, the config compares equal but json.dumps gives '-3' not '-3.0'",
-)
 def test_equal_configs_have_equal_digests(tmp_path):
     config = load_config(_write(tmp_path, "[task]\ngoal = [-3, 3]\n"))
     assert config == TrainConfig()
