@@ -24,7 +24,7 @@ def _figure() -> Any:
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=100, bbox_inches="tight")
+    fig.savefig(buffer, format="png", dpi=80, bbox_inches="tight")
     _figure().close(fig)
     return atomic_write_bytes(path, buffer.getvalue())
 
@@ -45,8 +45,9 @@ def learning_curve(
     ax.plot(trials, counts, lw=0.6, color="tab:blue", label=f"successes per {window} trials")
     if len(counts) >= 20:
         k = max(len(counts) // 50, 1)
-        smooth = np.convolve(counts, np.ones(k) / k, mode="same")
-        ax.plot(trials, smooth, lw=1.8, color="tab:orange", label=f"running mean ({k} blocks)")
+        smooth = np.convolve(counts, np.ones(k) / k, mode="valid")  # trailing, no edge dip
+        ax.plot(trials[k - 1:], smooth, lw=1.8, color="tab:orange",
+                label=f"running mean ({k} blocks)")
     ax.set_xlabel("trial")
     ax.set_ylabel(f"successes / {window}")
     ax.set_ylim(-1, window + 1)
