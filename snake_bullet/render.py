@@ -185,6 +185,7 @@ class SceneRenderer:
             self.close()
             raise
         self._trail: list[int] = []
+        self._trail_points: list[Point] = []
         self._trail_shape: int | None = None
 
     @property
@@ -268,8 +269,12 @@ class SceneRenderer:
             client.resetJointState(self.body, joint, math.radians(float(angle)), 0.0)
 
     def add_trail_point(self, point: Point) -> None:
-        """Drop a small marker on the ground (the head's path so far)."""
+        """Drop a small marker on the ground (the head's path so far); repeats are skipped."""
         pb, client = self._pb, self.client
+        point = (float(point[0]), float(point[1]))
+        if self._trail_points and self._trail_points[-1] == point:
+            return
+        self._trail_points.append(point)
         if self._trail_shape is None:
             self._trail_shape = client.createVisualShape(
                 pb.GEOM_CYLINDER, radius=0.025, length=0.001, rgbaColor=TRAIL_RGBA
@@ -285,7 +290,7 @@ class SceneRenderer:
     def clear_trail(self) -> None:
         for body in self._trail:
             self.client.removeBody(body)
-        self._trail = []
+        self._trail, self._trail_points = [], []
 
     def link_centres(self) -> list[Point]:
         """Centre of every link as PyBullet places it (for checking :func:`body_segments`)."""
