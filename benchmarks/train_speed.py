@@ -77,9 +77,11 @@ def main() -> None:
     )
     cached_head = list(zip(cold.history.outcome, cold.history.steps, strict=False))
     verdict = "identical" if same and same_steps else "DIFFERENT"
-    print(f"full vs cached on the first {args.full_trials} trials: {verdict} outcomes and "
-          f"steps (full {list(zip(full.history.outcome, full.history.steps, strict=True))}, "
-          f"cached {cached_head[: args.full_trials]})")
+    print(
+        f"full vs cached on the first {args.full_trials} trials: {verdict} outcomes and "
+        f"steps (full {list(zip(full.history.outcome, full.history.steps, strict=True))}, "
+        f"cached {cached_head[: args.full_trials]})"
+    )
 
 
 if __name__ == "__main__":

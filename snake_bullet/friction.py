@@ -122,7 +122,10 @@ class CoulombFriction:
 
 def make_friction(physics: PhysicsConfig) -> FrictionModel:
     """The friction model named by ``physics.friction``."""
-    models = {"coulomb": CoulombFriction, "native": NativeFriction}
+    models: dict[str, type[CoulombFriction] | type[NativeFriction]] = {
+        "coulomb": CoulombFriction,
+        "native": NativeFriction,
+    }
     try:
         return models[physics.friction](physics)
     except KeyError:

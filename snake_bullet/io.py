@@ -106,7 +106,7 @@ def read_checked(path: str | os.PathLike[str], *, kind: str, version: int) -> by
 def arrays_to_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
     """Serialise named arrays as an uncompressed ``.npz`` in memory (no pickle)."""
     buffer = io.BytesIO()
-    np.savez(buffer, **dict(arrays))
+    np.savez(buffer, **dict(arrays))  # type: ignore[arg-type]  # numpy stubs mistype **kwds
     return buffer.getvalue()
 
 

@@ -130,7 +130,8 @@ class PrimitiveCache:
         for shape, target, value in zip(
             shapes.tolist(), targets.tolist(), values.tolist(), strict=True
         ):
-            self.entries[(tuple(shape), tuple(target))] = tuple(value)  # type: ignore[assignment]
+            dx, dy, dyaw, residual = value
+            self.entries[(tuple(shape), tuple(target))] = (dx, dy, dyaw, residual)
 
     def save(self) -> Path | None:
         """Persist if anything changed (atomic, checksummed)."""

@@ -142,7 +142,7 @@ class UnitSpec:
                 f"got [{lower}, {upper}]"
             )
         named = {m.name: m for m in robot.materials}
-        rgba = cls.rgba
+        rgba: tuple[float, ...] = cls.rgba
         for visual in body.visuals:
             material = visual.material
             if material is not None and material.color is None:
@@ -157,7 +157,7 @@ class UnitSpec:
                 joint_limit_deg=round(math.degrees(float(upper)), 9),
                 effort=float(joint.limit.effort) if joint.limit.effort else cls.effort,
                 velocity=float(joint.limit.velocity) if joint.limit.velocity else cls.velocity,
-                rgba=rgba,  # type: ignore[arg-type]
+                rgba=rgba,  # type: ignore[arg-type]  # length checked in __post_init__
             )
         except ConfigError as exc:
             raise URDFError(f"unit URDF {str(source)!r}: {exc}") from None

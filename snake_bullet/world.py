@@ -83,7 +83,9 @@ class World:
     # -- lifecycle -----------------------------------------------------------------
     def _build(self) -> None:
         """Generate the URDF once; every reset reloads it into a fresh simulation."""
-        self._tmp = tempfile.TemporaryDirectory(prefix="snake_bullet_")
+        self._tmp: tempfile.TemporaryDirectory[str] | None = tempfile.TemporaryDirectory(
+            prefix="snake_bullet_"
+        )
         self._urdf_path = Path(self._tmp.name) / f"snake_{self.units}.urdf"
         self._urdf_path.write_text(urdf_text(self.spec, self.units), encoding="utf-8")
         self._profile = cosine_profile(

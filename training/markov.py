@@ -228,8 +228,11 @@ def _count_numpy(
     older = max(0, units - 1 - past)
     offsets, full = _history_codes(past, n_actions)
     codes = offsets[-1] + full
-    n_bins = (2 * LIMIT_DEG + 1 if bin_deg <= math.gcd(*ACTIONS)
-              else max(1, math.ceil(2 * LIMIT_DEG / bin_deg)))
+    n_bins = (
+        2 * LIMIT_DEG + 1
+        if bin_deg <= math.gcd(*ACTIONS)
+        else max(1, math.ceil(2 * LIMIT_DEG / bin_deg))
+    )
     if (base**units * pend_base**older * full) >= 2**62 or n_bins * codes * base**units >= 2**62:
         return None
     deltas = np.array(ACTIONS, dtype=np.int8)

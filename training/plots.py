@@ -46,8 +46,9 @@ def learning_curve(
     if len(counts) >= 20:
         k = max(len(counts) // 50, 1)
         smooth = np.convolve(counts, np.ones(k) / k, mode="valid")  # trailing, no edge dip
-        ax.plot(trials[k - 1:], smooth, lw=1.8, color="tab:orange",
-                label=f"running mean ({k} blocks)")
+        ax.plot(
+            trials[k - 1 :], smooth, lw=1.8, color="tab:orange", label=f"running mean ({k} blocks)"
+        )
     ax.set_xlabel("trial")
     ax.set_ylabel(f"successes / {window}")
     ax.set_ylim(-1, window + 1)

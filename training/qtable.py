@@ -28,8 +28,9 @@ class _SparseValues(dict[int, float]):
 
 
 class QTable:
-    def __init__(self, n_states: int, n_actions: int, budget_mb: float = 256.0,
-                 kind: str | None = None) -> None:
+    def __init__(
+        self, n_states: int, n_actions: int, budget_mb: float = 256.0, kind: str | None = None
+    ) -> None:
         self.n_states = int(n_states)
         self.n_actions = int(n_actions)
         self.dense_bytes = self.n_states * self.n_actions * 8
@@ -42,7 +43,7 @@ class QTable:
         self.values: Any
         if self.kind == "dense":
             self._array = np.zeros(self.n_states * self.n_actions, dtype=np.float64)
-            self.values = memoryview(self._array)
+            self.values = memoryview(self._array)  # type: ignore[arg-type]  # ndarray is a buffer
         else:
             self.values = _SparseValues()
 
