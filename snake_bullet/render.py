@@ -91,12 +91,24 @@ class Camera:
     elevation_deg: float = 75.0
     fov_deg: float = 45.0
 
+    def pixel_size(self, height: int) -> float:
+        """Metres per pixel at the target, for an image ``height`` pixels high."""
+        return 2.0 * self.distance * math.tan(math.radians(self.fov_deg) / 2.0) / height
+
     def view_matrix(self, client: Any) -> Any:
         el = math.radians(self.elevation_deg)
         tx, ty = self.target
         eye = (tx, ty - self.distance * math.cos(el), self.distance * math.sin(el))
         up = (0.0, math.sin(el), math.cos(el))  # perpendicular to the line of sight
         return client.computeViewMatrix(eye, (tx, ty, 0.0), up)
+
+
+def grid_spacing(pixel: float, min_pixels: float = 25.0) -> float:
+    """The finest of 1, 2, 5, 10, 20, 50 m that is at least ``min_pixels`` wide."""
+    for step in (1.0, 2.0, 5.0, 10.0, 20.0):
+        if step / pixel >= min_pixels:
+            return step
+    return 50.0
 
 
 def _fit_distance(width: float, height: float, aspect: float, fov_deg: float) -> float:
@@ -150,7 +162,12 @@ def _quiet_stdout() -> Any:
 
 
 class SceneRenderer:
-    """One never-stepped PyBullet client: ground, snake, goal disc and head trail."""
+    """One never-stepped PyBullet client: ground, snake, goal disc and head trail.
+
+    ``area`` bounds the grid lines (every ``grid`` metres); ``pixel`` is the
+    expected metres per pixel, which keeps lines and trail markers at least about
+    a pixel wide in a wide view (see :meth:`Camera.pixel_size`).
+    """
 
     def __init__(
         self,
@@ -163,6 +180,7 @@ class SceneRenderer:
         height: int = DEFAULT_SIZE[1],
         area: tuple[float, float, float, float] = (-6.0, 6.0, -6.0, 6.0),
         grid: float = 1.0,
+        pixel: float = 0.02,
     ) -> None:
         import pybullet
         from pybullet_utils.bullet_client import BulletClient
@@ -179,6 +197,7 @@ class SceneRenderer:
         self._client: Any = None
         with _quiet_stdout():
             self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        self._pixel = pixel
         try:
             self._build(urdf_text(spec, self.units), area, grid)
         except BaseException:
@@ -219,7 +238,7 @@ class SceneRenderer:
         x0, x1, y0, y1 = area
         xs = range(math.ceil(x0 / grid), math.floor(x1 / grid) + 1)
         ys = range(math.ceil(y0 / grid), math.floor(y1 / grid) + 1)
-        half_width = 0.015
+        half_width = max(0.015, 0.6 * self._pixel)  # thinner lines alias into dashes
         for k in xs:
             self._visual_body(
                 (k * grid, (y0 + y1) / 2, 0.0),
@@ -277,7 +296,10 @@ class SceneRenderer:
         self._trail_points.append(point)
         if self._trail_shape is None:
             self._trail_shape = client.createVisualShape(
-                pb.GEOM_CYLINDER, radius=0.025, length=0.001, rgbaColor=TRAIL_RGBA
+                pb.GEOM_CYLINDER,
+                radius=max(0.025, 1.2 * self._pixel),
+                length=0.001,
+                rgbaColor=TRAIL_RGBA,
             )
         self._trail.append(
             client.createMultiBody(
@@ -378,6 +400,9 @@ def render_frames(
     bodies = [body_segments(poses[i], shapes[i], link) for i in indices]
     points = [p for segs in bodies for seg in segs for p in seg] + goal_points(goal, goal_radius)
     span = max(1.5, 1.4 * link * (units + 1))
+    aspect = width / height
+    fixed = overview_camera(points, aspect) if camera == "overview" else None
+    pixel = (fixed or follow_camera(bodies[0], aspect, span)).pixel_size(height)
     frames: list[np.ndarray] = []
     with SceneRenderer(
         spec,
@@ -387,8 +412,9 @@ def render_frames(
         width=width,
         height=height,
         area=area_around(points, span if camera == "follow" else 1.0),
+        grid=grid_spacing(pixel),
+        pixel=pixel,
     ) as scene:
-        fixed = overview_camera(points, scene.aspect) if camera == "overview" else None
         for i, segs in zip(indices, bodies, strict=True):
             scene.set_pose(poses[i], shapes[i])
             if trail:

@@ -17,6 +17,7 @@ from snake_bullet.render import (
     MAX_FRAMES,
     SceneRenderer,
     body_segments,
+    grid_spacing,
     overview_camera,
     render_frames,
     render_rollout_frames,
@@ -73,12 +74,23 @@ def test_subsample_indices_keeps_the_ends():
         subsample_indices(10, 1)
 
 
+def test_wide_views_get_a_coarser_grid():
+    assert grid_spacing(0.02) == 1.0  # the paper task in 240 × 180: 50 px a metre
+    assert grid_spacing(0.07) == 2.0
+    assert grid_spacing(10.0) == 50.0
+
+
 # -- frames ------------------------------------------------------------------------------
 def test_scene_image_is_rgb_uint8():
     with SceneRenderer(SPEC, 3, goal=(1.0, 0.5), goal_radius=0.3, width=64, height=48) as scene:
         scene.set_pose((0.0, 0.0, 0.0), [10, -10, 5])
         camera = overview_camera([(-1.0, -1.0), (1.5, 1.0)], scene.aspect)
         frame = scene.image(camera)
+        scene.add_trail_point((0.0, 0.0))
+        scene.add_trail_point((0.0, 0.0))  # a repeat adds no second marker
+        assert len(scene._trail) == 1
+        scene.clear_trail()
+        assert scene._trail == []
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
     assert frame.std() > 1.0
     with pytest.raises(ConfigError):

@@ -275,7 +275,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     # -- rendering ----------------------------------------------------------------------
     def _scene(self) -> Any:
         if self._renderer is None:
-            from snake_bullet.render import SceneRenderer, area_around, body_segments
+            from snake_bullet.render import (
+                SceneRenderer,
+                area_around,
+                body_segments,
+                grid_spacing,
+                overview_camera,
+            )
 
             cfg = self.config
             gx, gy = cfg.task.goal
@@ -285,6 +291,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             )
             self._frame_points = [p for seg in start for p in seg]
             self._frame_points += [(gx - r, gy - r), (gx + r, gy + r)]
+            view = overview_camera(self._frame_points, self.width / self.height, margin=0.6)
+            pixel = view.pixel_size(self.height) if self.camera == "overview" else 0.02
             self._renderer = SceneRenderer(
                 self.spec_unit,
                 cfg.robot.units,
@@ -293,6 +301,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
                 width=self.width,
                 height=self.height,
                 area=area_around(self._frame_points, 3.0),
+                grid=grid_spacing(pixel),
+                pixel=pixel,
             )
         return self._renderer
 
