@@ -24,7 +24,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
 def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
     from training.config import load_config
 
-    return load_config(
+    config = load_config(
         args.config,
         **{
             "robot.units": args.units,
@@ -34,6 +34,15 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
             **extra,
         },
     )
+    if args.backend is None and config.backend == "cached" and config.physics.friction != "coulomb":
+        # The cache is exact only for rotation-invariant friction: fall back, and say so.
+        print(
+            f"note: friction {config.physics.friction!r} is heading dependent; using the full "
+            "backend (the primitive cache needs 'coulomb')",
+            file=sys.stderr,
+        )
+        config = config.replace(backend="full")
+    return config
 
 
 def add_parser(sub: Any) -> None:

@@ -1,0 +1,76 @@
+"""``snake-bullet train`` / ``evaluate`` end to end on a tiny run: the run-directory contract."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from snake_bullet.cli import main
+from training.qtable import QTable
+
+TINY = ["--units", "3", "--past", "2", "--trials", "40", "--checkpoint-every", "10"]
+
+
+@pytest.fixture
+def cache(tmp_path_factory: pytest.TempPathFactory) -> str:
+    return str(tmp_path_factory.mktemp("cache"))
+
+
+def test_train_writes_the_documented_run_directory(tmp_path, cache, capsys) -> None:
+    out = tmp_path / "run"
+    assert main(["train", *TINY, "--out", str(out), "--cache-dir", cache]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert names == {
+        "config.toml",
+        "checkpoint.sbc",
+        "history.csv",
+        "qtable.npz",
+        "summary.json",
+        "learning_curve.png",
+        "locomotion.png",
+    }
+    with open(out / "history.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert list(rows[0]) == ["trial", "outcome", "steps", "return"]
+    assert [int(r["trial"]) for r in rows] == list(range(1, 41))
+    assert {r["outcome"] for r in rows} <= {
+        "success",
+        "penalty_direction",
+        "penalty_joint",
+        "timeout",
+    }
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["trials"] == 40
+    successes = sum(r["outcome"] == "success" for r in rows[-4:])
+    assert summary["success_rate_last_10pct"] == successes / 4
+    assert summary["greedy"]["outcome"] in {
+        "success",
+        "penalty_direction",
+        "penalty_joint",
+        "timeout",
+    }
+    assert QTable.load(out / "qtable.npz").n_states == summary["qtable"]["states"]
+    assert "40 trials" in capsys.readouterr().out
+
+
+def test_evaluate_rewrites_figure_and_summary(tmp_path, cache, capsys) -> None:
+    out = tmp_path / "run"
+    assert main(["train", *TINY, "--out", str(out), "--cache-dir", cache]) == 0
+    (out / "locomotion.png").unlink()
+    before = json.loads((out / "summary.json").read_text())
+    assert main(["evaluate", "--run", str(out), "--greedy", "--cache-dir", cache]) == 0
+    after = json.loads((out / "summary.json").read_text())
+    assert (out / "locomotion.png").stat().st_size > 0
+    assert after["greedy"] == before["greedy"]  # the same saved policy rolls out the same way
+    assert "greedy policy" in capsys.readouterr().out
+
+
+def test_native_friction_falls_back_to_the_full_backend(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    args = ["train", "--units", "2", "--past", "1", "--trials", "2", "--friction", "native"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert "using the full backend" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["backend"] == "full"
