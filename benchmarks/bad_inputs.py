@@ -1,0 +1,352 @@
+"""Every bad input the CLI refuses, and the exact one-line message it gives.
+
+Each :data:`CASES` entry is one command line run in a fresh temporary folder
+(the working directory, so paths in the messages are short), with the input
+files it names written first and, for the run-directory cases, a finished tiny
+run copied in as ``run/``.  ``tests/test_reliability.py`` runs the same table
+and checks exit code 2, exactly one line on stderr, no traceback, and that
+nothing in the folder was created or changed.  This script prints the table as
+markdown for ``docs/reliability.md``::
+
+    python benchmarks/bad_inputs.py > /tmp/table.md    # ~10 s
+
+It exits 1 if any case does not give exit code 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from snake_bullet.cli import main
+from snake_bullet.unit import default_unit_path
+
+#: The tiny run every train case starts from: N=2, p=1, 5 trials of at most 20 steps.
+TINY: dict[str, Any] = {
+    "robot": {"units": 2},
+    "task": {"goal": [-1.0, 1.0], "max_steps": 20},
+    "encoding": {"past": 1},
+    "learning": {"trials": 5, "checkpoint_every": 5},
+}
+#: Where the finished tiny run and its primitive cache live inside a case folder.
+RUN, CACHE = "run", "cache"
+
+
+def tiny_toml(**edits: Any) -> str:
+    """The tiny config with dotted edits (``None`` deletes); top-level keys allowed."""
+    data: dict[str, Any] = {k: dict(v) for k, v in TINY.items()}
+    for dotted, value in edits.items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        if value is None:
+            node.pop(leaf, None)
+        else:
+            node[leaf] = value
+    return tomli_w.dumps(data)
+
+
+def _unit_text() -> str:
+    return default_unit_path().read_text(encoding="utf-8")
+
+
+def _no_joint(text: str) -> str:
+    return text[: text.index("  <joint")] + text[text.index("</joint>") + len("</joint>") :]
+
+
+_SECOND_JOINT = """  <link name="extra"/>
+  <joint name="second" type="revolute"><parent link="unit_link"/><child link="extra"/>
+    <axis xyz="0 0 1"/><limit lower="-0.4" upper="0.4" effort="1" velocity="1"/></joint>
+</robot>"""
+
+#: Broken copies of ``urdf/unit.urdf``.
+UNIT_VARIANTS: dict[str, Callable[[str], str]] = {
+    "malformed": lambda t: t[:400],
+    "no joint": _no_joint,
+    "two joints": lambda t: t.replace("</robot>", _SECOND_JOINT),
+}
+
+
+def _truncate(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _flip_bit(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[len(data) * 2 // 3] ^= 0x10
+    path.write_bytes(bytes(data))
+
+
+@dataclass(frozen=True)
+class Case:
+    """One refused command line."""
+
+    #: Test id.
+    name: str
+    #: What is wrong, for the table.
+    what: str
+    #: Arguments after ``snake-bullet``.
+    argv: tuple[str, ...]
+    #: Input files to write first (name → text).
+    files: dict[str, str] = field(default_factory=dict)
+    #: Copy the finished tiny run into ``run/`` (and its cache into ``cache/``) first.
+    needs_run: bool = False
+    #: Then damage a file of that run: ``(file name in run/, function of its path)``.
+    damage: tuple[str, Callable[[Path], None]] | None = None
+    #: A fragment the message must contain (the key, the expected value...).
+    expect: str = ""
+
+
+def _train(*extra: str) -> tuple[str, ...]:
+    return ("train", "--config", "bad.toml", "--out", RUN, "--cache-dir", CACHE, *extra)
+
+
+def _config(name: str, what: str, expect: str, **edits: Any) -> Case:
+    return Case(name, what, _train(), {"bad.toml": tiny_toml(**edits)}, expect=expect)
+
+
+def _flags(name: str, what: str, expect: str, *flags: str) -> Case:
+    return Case(name, what, _train(*flags), {"bad.toml": tiny_toml()}, expect=expect)
+
+
+def _generate(name: str, what: str, expect: str, *flags: str, files: dict | None = None) -> Case:
+    return Case(name, what, ("generate", "--out", "snake.urdf", *flags), files or {}, expect=expect)
+
+
+def _resume(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
+    argv = ("train", "--out", RUN, "--cache-dir", CACHE, "--resume", *flags)
+    return Case(name, what, argv, needs_run=True, expect=expect, **kwargs)
+
+
+CASES: tuple[Case, ...] = (
+    # -- train flags ---------------------------------------------------------------------
+    _flags("units-0", "units 0", "--units", "--units", "0"),
+    _flags("units-neg", "units −3", "--units", "--units", "-3"),
+    _flags("units-word", "units not a number", "--units", "--units", "abc"),
+    _flags("units-float", "units not an integer", "--units", "--units", "2.5"),
+    _flags("past-neg", "past −1", "--past", "--past", "-1"),
+    _flags("trials-0", "trials 0", "--trials", "--trials", "0"),
+    _flags("seed-neg", "seed −1", "--seed", "--seed", "-1"),
+    # -- config values -------------------------------------------------------------------
+    _config("units-0-config", "robot.units = 0", "units", **{"robot.units": 0}),
+    _config("units-float-config", "robot.units = 2.5", "units", **{"robot.units": 2.5}),
+    _config("past-neg-config", "encoding.past = -1", "encoding.past", **{"encoding.past": -1}),
+    _config("trials-0-config", "learning.trials = 0", "learning.trials", **{"learning.trials": 0}),
+    _config("seed-neg-config", "learning.seed = -1", "learning.seed", **{"learning.seed": -1}),
+    _config("goal-nan", "goal NaN", "task.goal[0]", **{"task.goal": [float("nan"), 1.0]}),
+    _config("goal-inf", "goal inf", "task.goal[1]", **{"task.goal": [-1.0, float("inf")]}),
+    _config("goal-at-start", "goal inside the start radius", "goal_radius",
+            **{"task.goal": [0.2, 0.1]}),
+    _config("goal-unreachable", "goal unreachable by the step cap", "max_steps",
+            **{"task.goal": [-30.0, 30.0]}),
+    _config("link-0", "robot.link_length = 0", "link_length", **{"robot.link_length": 0.0}),
+    _config("link-neg", "robot.link_length < 0", "link_length", **{"robot.link_length": -0.2}),
+    _config("radius-0", "robot.radius = 0", "radius", **{"robot.radius": 0.0}),
+    _config("radius-half", "robot.radius ≥ link_length/2", "link_length/2",
+            **{"robot.radius": 0.1}),
+    _config("mass-0", "robot.mass = 0", "mass", **{"robot.mass": 0.0}),
+    _config("limit-0", "robot.joint_limit_deg = 0", "joint_limit_deg",
+            **{"robot.joint_limit_deg": 0.0}),
+    _config("limit-180", "robot.joint_limit_deg = 180", "joint_limit_deg",
+            **{"robot.joint_limit_deg": 180.0}),
+    _config("task-limit-0", "task.joint_limit_deg = 0", "task.joint_limit_deg",
+            **{"task.joint_limit_deg": 0}),
+    _config("task-limit-180", "task.joint_limit_deg = 180", "task.joint_limit_deg",
+            **{"task.joint_limit_deg": 180}),
+    _config("edges-not-increasing", "bin edges not increasing", "strictly increasing",
+            **{"encoding.distance_edges": [0.0, 1.0, 0.5, 1.5, 2.0, 2.5]}),
+    _config("regions-disagree", "region count ≠ edges", "encoding.distance_regions",
+            **{"encoding.distance_regions": 5}),
+    _config("friction-unknown", "unknown friction model", "friction",
+            **{"physics.friction": "ice"}),
+    _config("backend-unknown", "unknown backend", "backend", backend="gpu"),
+    _config("cache-native", "cached backend with native friction", "--backend full",
+            **{"physics.friction": "native"}),
+    _config("key-typo", "unknown key (typo)", "did you mean 'trials'",
+            **{"learning.trials": None, "learning.trails": 5}),
+    _config("section-typo", "unknown section (typo)", "did you mean 'robot'",
+            robt={"units": 2}),
+    Case("config-missing", "config file missing", _train(), expect="does not exist"),
+    Case("config-not-toml", "config file not TOML", _train(),
+         {"bad.toml": "[robot\nunits = 2\n"}, expect="not valid TOML"),
+    Case("config-type", "config value of the wrong type", _train(),
+         {"bad.toml": tiny_toml(**{"task.goal": "far"})}, expect="task.goal"),
+    # -- unit URDF -----------------------------------------------------------------------
+    _config("unit-missing-config", "robot.unit_urdf missing", "does not exist",
+            **{"robot.unit_urdf": "nowhere.urdf"}),
+    *(
+        Case(f"unit-{key.replace(' ', '-')}-config", f"robot.unit_urdf {key}", _train(),
+             {"bad.toml": tiny_toml(**{"robot.unit_urdf": "unit.urdf"}),
+              "unit.urdf": edit(_unit_text())}, expect="unit.urdf")
+        for key, edit in UNIT_VARIANTS.items()
+    ),
+    # -- generate ------------------------------------------------------------------------
+    _generate("gen-units-0", "generate: units 0", "--units", "--units", "0"),
+    _generate("gen-link", "generate: radius ≥ link_length/2", "link_length/2",
+              "--units", "2", "--link-length", "0.05"),
+    _generate("gen-radius", "generate: radius ≥ link_length/2", "radius",
+              "--units", "2", "--radius", "0.1"),
+    _generate("gen-radius-neg", "generate: radius ≤ 0", "--radius",
+              "--units", "2", "--radius", "-0.01"),
+    _generate("gen-mass", "generate: mass ≤ 0", "--mass", "--units", "2", "--mass", "0"),
+    _generate("gen-limit-0", "generate: joint limit ≤ 0", "--joint-limit",
+              "--units", "2", "--joint-limit", "0"),
+    _generate("gen-limit-180", "generate: joint limit ≥ 180°", "joint_limit_deg",
+              "--units", "2", "--joint-limit", "180"),
+    _generate("gen-unit-missing", "generate: unit URDF missing", "does not exist",
+              "--units", "2", "--unit", "nowhere.urdf"),
+    *(
+        _generate(f"gen-unit-{key.replace(' ', '-')}", f"generate: unit URDF {key}", "unit.urdf",
+                  "--units", "2", "--unit", "unit.urdf", files={"unit.urdf": edit(_unit_text())})
+        for key, edit in UNIT_VARIANTS.items()
+    ),
+    # -- rollout -------------------------------------------------------------------------
+    Case("actions-char", "rollout: action string with 'x'", ("rollout", "--units", "3",
+         "--actions", "+x-"), expect="'+' and '-'"),
+    Case("actions-unicode", "rollout: typographic minus '−'", ("rollout", "--units", "3",
+         "--actions", "+−"), expect="'+' and '-'"),
+    Case("actions-limit", "rollout: action beyond the joint limit", ("rollout", "--units", "3",
+         "--actions", "++++++"), expect="±25° limit"),
+    # -- run directories -----------------------------------------------------------------
+    Case("run-exists", "run directory exists, no --resume",
+         ("train", "--config", "bad.toml", "--out", RUN, "--cache-dir", CACHE),
+         {"bad.toml": tiny_toml()}, needs_run=True, expect="--resume"),
+    Case("resume-no-run", "--resume, directory missing",
+         ("train", "--config", "bad.toml", "--out", "elsewhere", "--cache-dir", CACHE,
+          "--resume"), {"bad.toml": tiny_toml()}, expect="checkpoint.sbc"),
+    _resume("resume-no-checkpoint", "--resume, no checkpoint", "checkpoint.sbc",
+            damage=("checkpoint.sbc", lambda p: p.unlink())),
+    _resume("resume-flag-differs", "--resume with a different --past", "encoding.past",
+            "--past", "2"),
+    Case("resume-config-differs", "--resume with a different config file",
+         ("train", "--config", "other.toml", "--out", RUN, "--cache-dir", CACHE, "--resume"),
+         {"other.toml": tiny_toml(**{"learning.alpha": 0.3, "task.max_steps": 30})},
+         needs_run=True, expect="learning.alpha, task.max_steps"),
+    # -- corrupted files -----------------------------------------------------------------
+    _resume("resume-truncated", "--resume, checkpoint.sbc truncated", "truncated",
+            damage=("checkpoint.sbc", _truncate)),
+    _resume("resume-bitflip", "--resume, checkpoint.sbc bit-flipped", "checksum",
+            damage=("checkpoint.sbc", _flip_bit)),
+    Case("evaluate-qtable-truncated", "evaluate, qtable.npz truncated",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE), needs_run=True,
+         damage=("qtable.npz", _truncate), expect="qtable.npz"),
+    Case("evaluate-qtable-bitflip", "evaluate, qtable.npz bit-flipped",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE), needs_run=True,
+         damage=("qtable.npz", _flip_bit), expect="checksum"),
+    Case("evaluate-not-a-run", "evaluate, not a run directory",
+         ("evaluate", "--run", "nothing", "--cache-dir", CACHE), expect="not a run directory"),
+)  # fmt: skip
+
+
+def prepare_run(folder: Path) -> Path:
+    """A finished tiny run in ``folder/run`` with its filled cache in ``folder/cache``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "tiny.toml").write_text(tiny_toml(), encoding="utf-8")
+    argv = ["train", "--config", "tiny.toml", "--out", RUN, "--cache-dir", CACHE, "--jobs", "1"]
+    err = io.StringIO()
+    with (
+        _inside(folder),
+        contextlib.redirect_stderr(err),
+        contextlib.redirect_stdout(io.StringIO()),
+    ):
+        code = main(argv)
+    if code != 0:
+        raise RuntimeError(f"tiny run failed ({code}): {err.getvalue()}")
+    (folder / "tiny.toml").unlink()
+    return folder
+
+
+@contextlib.contextmanager
+def _inside(folder: Path) -> Iterator[None]:
+    previous = Path.cwd()
+    os.chdir(folder)
+    try:
+        yield
+    finally:
+        os.chdir(previous)
+
+
+def set_up(case: Case, folder: Path, prepared: Path | None) -> None:
+    """Write the case's inputs into ``folder`` (the finished run from ``prepared``)."""
+    for name, text in case.files.items():
+        (folder / name).write_text(text, encoding="utf-8")
+    if case.needs_run:
+        if prepared is None:
+            raise ValueError(f"case {case.name!r} needs a prepared run")
+        shutil.copytree(prepared / RUN, folder / RUN)
+        shutil.copytree(prepared / CACHE, folder / CACHE)
+    if case.damage is not None:
+        name, damage = case.damage
+        damage(folder / RUN / name)
+
+
+def snapshot(folder: Path) -> dict[str, bytes | None]:
+    """Every path under ``folder`` with its bytes (``None`` for folders)."""
+    return {
+        str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None)
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+def run_case(case: Case, folder: Path) -> tuple[int, str, str]:
+    """Run one case in-process inside ``folder``: ``(exit code, stdout, stderr)``."""
+    out, err = io.StringIO(), io.StringIO()
+    with _inside(folder), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(case.argv))
+        except SystemExit as exc:  # argparse usage errors
+            code = int(exc.code or 0)
+    return code, out.getvalue(), err.getvalue()
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("`", "'")
+
+
+def main_table() -> int:
+    failures = 0
+    rows = ["| bad input | command | exit | message (stderr, one line) |", "|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as tmp:
+        prepared = prepare_run(Path(tmp) / "prepared")
+        for case in CASES:
+            folder = Path(tmp) / case.name
+            folder.mkdir()
+            set_up(case, folder, prepared if case.needs_run else None)
+            before = snapshot(folder)
+            try:
+                code, out, err = run_case(case, folder)
+            except Exception as exc:  # a gap: report it instead of stopping the table
+                code, out, err = -1, "", f"uncaught {type(exc).__name__}: {exc}\n"
+            ok = (
+                code == 2
+                and out == ""
+                and err.count("\n") == 1
+                and case.expect in err
+                and snapshot(folder) == before
+            )
+            failures += not ok
+            command = " ".join(["snake-bullet", *case.argv])
+            rows.append(
+                f"| {case.what} | `{_cell(command)}` | {code}{'' if ok else ' **FAIL**'} "
+                f"| `{_cell(err.strip())}` |"
+            )
+    print("\n".join(rows))
+    if failures:
+        print(f"{failures} case(s) failed", file=sys.stderr)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main_table())

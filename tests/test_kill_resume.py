@@ -1,0 +1,231 @@
+"""Nothing is lost: ``snake-bullet train`` killed at a random moment resumes to the same run.
+
+A real ``python -m snake_bullet.cli train`` process (N=3, p=2, 3000 trials, a
+checkpoint every 100, the cached backend on a pre-filled cache, so the run is
+fast and deterministic) is started, signalled at a random moment drawn from a
+seeded generator, uniform in [0.3, 0.9] x the wall time of the same run left
+alone, and then resumed with ``--resume`` until it finishes.  The result must
+equal the uninterrupted run: ``history.csv`` byte for byte, the Q-table
+(``QTable.equals``), the final checkpoint's arrays and RNG state, and the
+summary apart from its wall time.
+
+While the process runs, the test reads ``checkpoint.sbc`` every few
+milliseconds: every read must pass the checksum (a checkpoint is never seen torn)
+and every trial count must be a multiple of the interval.  After the kill, the
+checkpoint on disk must be the newest one written (at least the last one seen,
+at most one interval later) with as many history rows as trials, so the resume
+recomputes at most one interval.
+
+SIGKILL is repeated three times with different kill times; SIGINT once, after
+training has begun: exit code 130, a message naming ``--resume``, and a
+checkpoint at exactly the trial it stopped at (nothing recomputed).  The four
+interrupted runs go two at a time (2 cores), so the file takes ~30 s.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+from snake_bullet.cli import main
+from snake_bullet.errors import CorruptFileError
+from snake_bullet.io import read_checked_arrays
+from training.qtable import QTable
+from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION
+
+TRIALS, EVERY = 3000, 100
+CONFIG = {
+    "robot": {"units": 3},
+    "task": {"goal": [-1.0, 1.0], "max_steps": 600},
+    "encoding": {"past": 2},
+    "learning": {"trials": TRIALS, "checkpoint_every": EVERY, "seed": 7},
+}
+KILL_SEED = 20240601
+REPEATS = 3
+TIMEOUT = 120.0
+
+
+@dataclass
+class Scenario:
+    """One interrupted run and what was seen of it."""
+
+    signal: int
+    delay: float
+    out: Path
+    #: (seconds since start, trials_done) of every checkpoint read while it ran.
+    seen: list[tuple[float, int]] = field(default_factory=list)
+    #: Trials in the checkpoint on disk right after the signal (None: no run dir yet).
+    on_disk: int | None = None
+    code: int | None = None
+    stderr: str = ""
+    resumes: int = 0
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path | float]:
+    """The config, a pre-filled cache and the uninterrupted run with its wall time."""
+    root = tmp_path_factory.mktemp("kill")
+    config = root / "kill.toml"
+    config.write_text(tomli_w.dumps(CONFIG), encoding="utf-8")
+    cache = root / "cache"
+    code = main(
+        ["cache", "fill", "--config", str(config), "--cache-dir", str(cache), "--jobs", "1"]
+    )
+    assert code == 0
+    baseline = root / "baseline"
+    started = time.perf_counter()
+    result = _train(config, baseline, cache)
+    wall = time.perf_counter() - started
+    assert result.returncode == 0, result.stderr
+    return {"root": root, "config": config, "cache": cache, "baseline": baseline, "wall": wall}
+
+
+def _command(config: Path, out: Path, cache: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "snake_bullet.cli", "train", "--config", str(config),
+            "--out", str(out), "--cache-dir", str(cache), "--jobs", "1", *extra]  # fmt: skip
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "MPLBACKEND": "Agg"}
+
+
+def _train(config: Path, out: Path, cache: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        _command(config, out, cache, *extra),
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        env=_env(),
+    )
+
+
+def _checkpoint(out: Path) -> tuple[dict[str, np.ndarray], dict]:
+    return read_checked_arrays(
+        out / "checkpoint.sbc", kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
+    )
+
+
+def _interrupt(scenario: Scenario, setup: dict) -> Scenario:
+    """Start the run, signal it after ``delay`` s, then resume until it finishes."""
+    out, checkpoint = scenario.out, scenario.out / "checkpoint.sbc"
+    err_path = out.with_suffix(".stderr")
+    with err_path.open("w") as err:
+        proc = subprocess.Popen(
+            _command(setup["config"], out, setup["cache"]),
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+            text=True,
+            env=_env(),
+        )
+        started = time.perf_counter()
+        try:
+            while proc.poll() is None:
+                elapsed = time.perf_counter() - started
+                if checkpoint.is_file():  # read right before the signal, so none is missed
+                    try:
+                        _, meta = _checkpoint(out)
+                    except CorruptFileError as exc:  # a torn checkpoint: the bug to catch
+                        raise AssertionError(f"torn checkpoint seen while running: {exc}") from None
+                    if not scenario.seen or scenario.seen[-1][1] != meta["trials_done"]:
+                        scenario.seen.append((elapsed, meta["trials_done"]))
+                training = any(t > 0 for _, t in scenario.seen)
+                if elapsed >= scenario.delay and (scenario.signal == signal.SIGKILL or training):
+                    proc.send_signal(scenario.signal)
+                    break
+                time.sleep(0.02)
+            scenario.code = proc.wait(timeout=TIMEOUT)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    scenario.stderr = err_path.read_text()
+    if checkpoint.is_file():
+        arrays, meta = _checkpoint(out)
+        scenario.on_disk = meta["trials_done"]
+        assert len(arrays["h_outcome"]) == meta["trials_done"]  # the history saved with it
+    else:
+        assert not out.exists(), "a run directory without a checkpoint cannot be resumed"
+    # Resume (or, if it died before the directory existed, start again) until done.
+    while True:
+        extra = ("--resume",) if out.exists() else ()
+        result = _train(setup["config"], out, setup["cache"], *extra)
+        scenario.resumes += bool(extra)
+        if result.returncode == 0:
+            return scenario
+        assert scenario.resumes < 3, result.stderr
+
+
+def _same_run(out: Path, baseline: Path) -> None:
+    assert (out / "history.csv").read_bytes() == (baseline / "history.csv").read_bytes()
+    assert QTable.load(out / "qtable.npz").equals(QTable.load(baseline / "qtable.npz"))
+    mine, theirs = _checkpoint(out), _checkpoint(baseline)
+    assert mine[0].keys() == theirs[0].keys()
+    assert all(np.array_equal(mine[0][k], theirs[0][k]) for k in mine[0])
+    assert mine[1] == theirs[1]  # trials_done, RNG state, draw index, config digest
+    summaries = [json.loads((d / "summary.json").read_text()) for d in (out, baseline)]
+    for summary in summaries:
+        summary.pop("wall_s", None)
+    assert summaries[0] == summaries[1]
+
+
+def _check_checkpoints(scenario: Scenario) -> None:
+    counts = [t for _, t in scenario.seen]
+    assert counts == sorted(counts), "a checkpoint went backwards"
+    assert all(t % EVERY == 0 or t == TRIALS for t in counts), counts
+    if scenario.on_disk is None:
+        assert not counts
+        return
+    if scenario.signal == signal.SIGKILL:
+        # The newest checkpoint written survives: at least the last one seen, and at
+        # most one more interval (written between the last read and the kill).  As one
+        # is written after every EVERY trials, the resume recomputes < EVERY trials.
+        last_seen = counts[-1] if counts else 0
+        assert scenario.on_disk % EVERY == 0 or scenario.on_disk == TRIALS
+        assert last_seen <= scenario.on_disk <= last_seen + EVERY
+
+
+def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
+    rng = np.random.Generator(np.random.PCG64(KILL_SEED))
+    wall = float(setup["wall"])
+    delays = rng.uniform(0.3, 0.9, size=REPEATS + 1) * wall
+    scenarios = [
+        Scenario(signal.SIGKILL, float(d), setup["root"] / f"kill{i}")
+        for i, d in enumerate(delays[:REPEATS])
+    ] + [Scenario(signal.SIGINT, float(delays[REPEATS]), setup["root"] / "sigint")]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        done = list(pool.map(lambda s: _interrupt(s, setup), scenarios))
+    report = [f"uninterrupted: {wall:.2f}s"]
+    for scenario in done:
+        last = scenario.seen[-1][1] if scenario.seen else None
+        report.append(
+            f"{signal.Signals(scenario.signal).name} at {scenario.delay:.2f}s: "
+            f"exit {scenario.code}, checkpoint {scenario.on_disk}, resumes {scenario.resumes}, "
+            f"{len(scenario.seen)} checkpoints seen, the last at {last} trials"
+        )
+        _check_checkpoints(scenario)
+        _same_run(scenario.out, setup["baseline"])
+        if scenario.signal == signal.SIGKILL:
+            assert scenario.code == -signal.SIGKILL or scenario.code == 0
+        else:
+            if scenario.code != 0:  # 0: it finished before the signal arrived
+                assert scenario.code == 130, scenario.stderr
+                assert "--resume" in scenario.stderr
+                assert "Traceback" not in scenario.stderr
+                stopped = [line for line in scenario.stderr.splitlines() if "interrupted" in line]
+                assert len(stopped) == 1, scenario.stderr
+                if "after" in stopped[0]:  # stopped in the trial loop: nothing to recompute
+                    assert f"after {scenario.on_disk} trials" in stopped[0]
+    print("\n".join(report))
+    # At least one repetition must actually have been resumed from a checkpoint.
+    assert any(s.resumes for s in done), report

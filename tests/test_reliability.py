@@ -1,0 +1,395 @@
+"""Bad input is refused at the boundary, nothing is written, corruption is detected.
+
+- The CLI table (``benchmarks/bad_inputs.py``, the same one ``docs/reliability.md``
+  prints): each command exits 2 with exactly one line on stderr, no traceback, and
+  leaves its folder byte for byte as it was (no ``--out`` directory, no cache).
+- The Python API: the same inputs raise a :class:`SnakeBulletError` subclass whose
+  message names the key, what was expected and what was given.
+- Corruption: truncated or bit-flipped checkpoints, Q-tables and primitive caches
+  are detected (``CorruptFileError``); a corrupted checkpoint is refused and left
+  as it is; a corrupted cache is reported and rebuilt to the same content.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import shutil
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from snake_bullet.backends import make_backend
+from snake_bullet.cli import main
+from snake_bullet.configio import from_mapping
+from snake_bullet.errors import (
+    CacheError,
+    ConfigError,
+    CorruptFileError,
+    RunDirError,
+    SnakeBulletError,
+    URDFError,
+)
+from snake_bullet.generator import load_spec, urdf_text
+from snake_bullet.io import read_checked_arrays
+from snake_bullet.physics import PhysicsConfig
+from snake_bullet.primitives import FORMAT, VERSION, PrimitiveCache
+from snake_bullet.propagation import parse_action_string
+from snake_bullet.rollout import plan_targets
+from snake_bullet.unit import UnitSpec
+from training import run as run_module
+from training.config import (
+    EncodingConfig,
+    LearningConfig,
+    RobotConfig,
+    TaskConfig,
+    TrainConfig,
+    load_config,
+)
+from training.qtable import QTable
+from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION, Interrupted, Run, train
+from training.trainer import Trainer
+
+
+def _load_table() -> Any:
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bad_inputs.py"
+    spec = importlib.util.spec_from_file_location("bad_inputs", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bad_inputs"] = module  # dataclasses resolve annotations through it
+    spec.loader.exec_module(module)
+    return module
+
+
+BAD = _load_table()
+RUN, CACHE = BAD.RUN, BAD.CACHE
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished tiny run (``run/``) and its filled primitive cache (``cache/``)."""
+    return BAD.prepare_run(tmp_path_factory.mktemp("prepared"))
+
+
+def _copy_run(prepared: Path, tmp_path: Path) -> tuple[Path, Path]:
+    shutil.copytree(prepared / RUN, tmp_path / RUN)
+    shutil.copytree(prepared / CACHE, tmp_path / CACHE)
+    return tmp_path / RUN, tmp_path / CACHE
+
+
+def _tiny(**edits: Any) -> TrainConfig:
+    return from_mapping(TrainConfig, _toml_data(**edits))
+
+
+def _toml_data(**edits: Any) -> dict[str, Any]:
+    import tomllib
+
+    return tomllib.loads(BAD.tiny_toml(**edits))
+
+
+# -- 1. the CLI table ----------------------------------------------------------------------
+@pytest.mark.parametrize("case", BAD.CASES, ids=[c.name for c in BAD.CASES])
+def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(
+    case, tmp_path: Path, prepared: Path, capsys: pytest.CaptureFixture[str], monkeypatch
+):
+    BAD.set_up(case, tmp_path, prepared if case.needs_run else None)
+    before = BAD.snapshot(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(list(case.argv))
+    except SystemExit as exc:  # argparse usage errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    assert code == 2, err
+    assert out == ""
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and err.count("\n") == 1, err
+    assert lines[0].startswith(f"snake-bullet {case.argv[0]}: error: "), err
+    assert case.expect in err, err
+    assert BAD.snapshot(tmp_path) == before, "a refused command changed its folder"
+    if "--out" in case.argv and not case.needs_run:
+        target = case.argv[case.argv.index("--out") + 1]
+        assert not (tmp_path / target).exists()
+    assert not (tmp_path / CACHE).exists() or case.needs_run
+
+
+def test_the_table_covers_every_kind_of_bad_input():
+    names = {c.name for c in BAD.CASES}
+    for required in (
+        "units-0", "units-neg", "units-word", "units-float", "past-neg", "trials-0",
+        "seed-neg", "goal-nan", "goal-inf", "goal-at-start", "goal-unreachable", "link-0",
+        "radius-0", "radius-half", "mass-0", "limit-0", "limit-180", "gen-link", "gen-radius",
+        "gen-mass", "gen-limit-0", "gen-limit-180", "edges-not-increasing", "regions-disagree",
+        "friction-unknown", "backend-unknown", "key-typo", "config-missing", "config-not-toml",
+        "actions-char", "unit-missing-config", "unit-malformed-config", "unit-no-joint-config",
+        "unit-two-joints-config", "gen-unit-malformed", "gen-unit-no-joint",
+        "gen-unit-two-joints", "run-exists", "resume-no-checkpoint", "resume-config-differs",
+        "resume-truncated", "resume-bitflip", "evaluate-qtable-bitflip",
+    ):  # fmt: skip
+        assert required in names
+
+
+# -- 2. the Python API ---------------------------------------------------------------------
+def _unit_file(tmp: Path, variant: str) -> Path:
+    path = tmp / f"{variant.replace(' ', '-')}.urdf"
+    path.write_text(BAD.UNIT_VARIANTS[variant](BAD._unit_text()), encoding="utf-8")
+    return path
+
+
+def _write(tmp: Path, text: str) -> Path:
+    path = tmp / "config.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _goal_far() -> TrainConfig:
+    return TrainConfig(task=TaskConfig(goal=(-30.0, 30.0), max_steps=20))
+
+
+#: (id, call(tmp) raising, exception class, fragments the message must contain).
+API: list[tuple[str, Callable[[Path], Any], type[SnakeBulletError], tuple[str, ...]]] = [
+    ("units-0", lambda t: RobotConfig(units=0), ConfigError, ("robot.units", ">= 1", "got 0")),
+    ("units-neg", lambda t: RobotConfig(units=-3), ConfigError, ("robot.units", "got -3")),
+    ("units-word", lambda t: RobotConfig(units="abc"), ConfigError, ("robot.units", "'abc'")),
+    ("units-float", lambda t: RobotConfig(units=2.5), ConfigError, ("robot.units", "got 2.5")),
+    ("urdf-units-0", lambda t: urdf_text(UnitSpec(), 0), ConfigError, ("units", "got 0")),
+    ("past-neg", lambda t: EncodingConfig(past=-1), ConfigError, ("encoding.past", "got -1")),
+    ("trials-0", lambda t: LearningConfig(trials=0), ConfigError, ("learning.trials", "got 0")),
+    ("seed-neg", lambda t: LearningConfig(seed=-1), ConfigError, ("learning.seed", "got -1")),
+    ("goal-nan", lambda t: TaskConfig(goal=(math.nan, 1.0)), ConfigError,
+     ("task.goal[0]", "finite", "got nan")),
+    ("goal-inf", lambda t: TaskConfig(goal=(1.0, math.inf)), ConfigError,
+     ("task.goal[1]", "finite", "got inf")),
+    ("goal-nan-file", lambda t: load_config(_write(t, "[task]\ngoal = [nan, 3.0]\n")),
+     ConfigError, ("task.goal[0]", "got nan")),
+    ("goal-inf-file", lambda t: load_config(_write(t, "[task]\ngoal = [-3.0, inf]\n")),
+     ConfigError, ("task.goal[1]", "got inf")),
+    ("goal-at-start", lambda t: TrainConfig(task=TaskConfig(goal=(0.2, 0.1))), ConfigError,
+     ("task.goal", "goal_radius = 0.5", "0.224 m")),
+    ("goal-unreachable", lambda t: _goal_far(), ConfigError,
+     ("task.goal", "max_steps = 20", "42.4 m")),
+    ("link-0", lambda t: UnitSpec(link_length=0.0), ConfigError,
+     ("link_length", "> 0", "got 0.0")),
+    ("radius-neg", lambda t: UnitSpec(radius=-0.01), ConfigError, ("radius", "got -0.01")),
+    ("radius-half", lambda t: UnitSpec(radius=0.1), ConfigError,
+     ("radius", "link_length/2 = 0.1", "got 0.1")),
+    ("mass-0", lambda t: UnitSpec(mass=0.0), ConfigError, ("mass", "got 0.0")),
+    ("limit-0", lambda t: UnitSpec(joint_limit_deg=0.0), ConfigError,
+     ("joint_limit_deg", "got 0.0")),
+    ("limit-180", lambda t: UnitSpec(joint_limit_deg=180.0), ConfigError,
+     ("joint_limit_deg", "(0, 180)", "got 180.0")),
+    ("load-spec-mass", lambda t: load_spec(mass=-1.0), ConfigError, ("mass", "got -1.0")),
+    ("robot-link", lambda t: RobotConfig(link_length=-0.2), ConfigError,
+     ("robot.link_length", "got -0.2")),
+    ("robot-radius", lambda t: RobotConfig(radius=0.1), ConfigError,
+     ("robot.radius", "link_length/2", "got 0.1")),
+    ("robot-mass", lambda t: RobotConfig(mass=0.0), ConfigError, ("robot.mass", "got 0.0")),
+    ("robot-limit", lambda t: RobotConfig(joint_limit_deg=180.0), ConfigError,
+     ("robot.joint_limit_deg", "got 180.0")),
+    ("task-limit", lambda t: TaskConfig(joint_limit_deg=180), ConfigError,
+     ("task.joint_limit_deg", "< 180", "got 180")),
+    ("edges", lambda t: EncodingConfig(distance_edges=(0.0, 1.0, 0.5, 1.5, 2.0, 2.5)),
+     ConfigError, ("encoding.distance_edges", "strictly increasing", "0.5")),
+    ("regions", lambda t: EncodingConfig(distance_regions=5), ConfigError,
+     ("encoding.distance_regions", "= 6", "got 5")),
+    ("friction", lambda t: PhysicsConfig(friction="ice"), ConfigError,
+     ("friction", "'coulomb'", "got 'ice'")),
+    ("friction-file", lambda t: load_config(_write(t, '[physics]\nfriction = "ice"\n')),
+     ConfigError, ("friction", "got 'ice'")),
+    ("backend", lambda t: TrainConfig(backend="gpu"), ConfigError,
+     ("backend", "'cached'", "got 'gpu'")),
+    ("backend-file", lambda t: load_config(_write(t, 'backend = "gpu"\n')), ConfigError,
+     ("backend", "got 'gpu'")),
+    ("backend-factory", lambda t: make_backend("gpu", UnitSpec(), 2, PhysicsConfig(), None,
+     (0.0, 0.0, 0.0)), ConfigError, ("backend", "got 'gpu'")),
+    ("cache-native", lambda t: PrimitiveCache(UnitSpec(), 2, PhysicsConfig(friction="native"),
+     t), CacheError, ("expected friction 'coulomb'", "got 'native'")),
+    ("key-typo", lambda t: load_config(_write(t, "[learning]\ntrails = 5\n")), ConfigError,
+     ("'learning.trails'", "did you mean 'trials'")),
+    ("key-typo-mapping", lambda t: from_mapping(TrainConfig, {"robt": {}}), ConfigError,
+     ("'robt'", "did you mean 'robot'")),
+    ("config-missing", lambda t: load_config(t / "none.toml"), ConfigError,
+     ("none.toml", "does not exist")),
+    ("config-not-toml", lambda t: load_config(_write(t, "[robot\n")), ConfigError,
+     ("config.toml", "not valid TOML")),
+    ("config-type", lambda t: load_config(_write(t, '[task]\ngoal = 5\n')), ConfigError,
+     ("task.goal", "a list", "got 5")),
+    ("actions", lambda t: parse_action_string("+x-"), ConfigError,
+     ("action string", "'+' and '-'", "got 'x'")),
+    ("actions-plan", lambda t: plan_targets(3, "+−"), ConfigError,
+     ("action string", "got '−'")),
+    ("unit-missing", lambda t: UnitSpec.from_urdf(t / "none.urdf"), URDFError,
+     ("none.urdf", "does not exist")),
+    ("unit-malformed", lambda t: UnitSpec.from_urdf(_unit_file(t, "malformed")), URDFError,
+     ("malformed.urdf", "not valid XML")),
+    ("unit-no-joint", lambda t: UnitSpec.from_urdf(_unit_file(t, "no joint")), URDFError,
+     ("no-joint.urdf", "expected exactly 1 joint, got 0")),
+    ("unit-two-joints", lambda t: UnitSpec.from_urdf(_unit_file(t, "two joints")), URDFError,
+     ("two-joints.urdf", "expected exactly 1 joint, got 2")),
+    ("unit-via-config", lambda t: RobotConfig(unit_urdf=str(_unit_file(t, "two joints"))),
+     URDFError, ("two-joints.urdf", "got 2")),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("call", "error", "fragments"), [a[1:] for a in API],
+                         ids=[a[0] for a in API])  # fmt: skip
+def test_api_raises_the_package_error_naming_expected_and_actual(
+    call, error, fragments, tmp_path: Path
+):
+    with pytest.raises(error) as info:
+        call(tmp_path)
+    message = str(info.value)
+    assert isinstance(info.value, SnakeBulletError)
+    assert "expected" in message or "did you mean" in message or "not" in message, message
+    for fragment in fragments:
+        assert fragment in message, message
+
+
+def test_api_train_refuses_run_directories_and_changes_nothing(prepared: Path, tmp_path: Path):
+    run_dir, cache = _copy_run(prepared, tmp_path)
+    before = BAD.snapshot(tmp_path)
+    tiny = _tiny()
+    with pytest.raises(RunDirError, match=r"already exists.*--resume"):
+        train(tiny, run_dir, cache_dir=str(cache), jobs=1)
+    with pytest.raises(RunDirError, match=r"has no checkpoint\.sbc"):
+        train(tiny, tmp_path / "missing", resume=True, cache_dir=str(cache), jobs=1)
+    with pytest.raises(RunDirError, match=r"differing keys: encoding\.past, learning\.alpha"):
+        train(
+            _tiny(**{"encoding.past": 2, "learning.alpha": 0.25}),
+            run_dir,
+            resume=True,
+            cache_dir=str(cache),
+            jobs=1,
+        )
+    assert BAD.snapshot(tmp_path) == before
+
+
+def test_a_failed_start_leaves_no_run_directory(tmp_path: Path, monkeypatch):
+    def fail(*args: Any, **kwargs: Any) -> int:
+        raise CacheError("the body is still moving (simulated)")
+
+    monkeypatch.setattr(run_module, "prefill_cache", fail)
+    with pytest.raises(CacheError):
+        train(_tiny(), tmp_path / "run", cache_dir=str(tmp_path / "cache"), jobs=1)
+    assert not (tmp_path / "run").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no staging folder left either
+
+
+def test_ctrl_c_while_writing_results_keeps_the_checkpoint_and_resumes(
+    prepared: Path, tmp_path: Path, monkeypatch
+):
+    cache = shutil.copytree(prepared / CACHE, tmp_path / CACHE)
+    original = Run.write_results
+
+    def interrupted(self: Run, trainer: Trainer, wall_s: float | None = None) -> Any:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Run, "write_results", interrupted)
+    with pytest.raises(Interrupted, match=r"checkpoint at 5 trials is kept.*--resume"):
+        train(_tiny(), tmp_path / RUN, cache_dir=str(cache), jobs=1)
+    assert not (tmp_path / RUN / "history.csv").exists()
+    monkeypatch.setattr(Run, "write_results", original)
+    train(_tiny(), tmp_path / RUN, resume=True, cache_dir=str(cache), jobs=1)
+    assert (tmp_path / RUN / "history.csv").read_bytes() == (
+        prepared / RUN / "history.csv"
+    ).read_bytes()
+    assert QTable.load(tmp_path / RUN / "qtable.npz").equals(
+        QTable.load(prepared / RUN / "qtable.npz")
+    )
+
+
+# -- 3. corruption -------------------------------------------------------------------------
+def _damages(data: bytes, flips: int = 48) -> list[tuple[str, bytes]]:
+    """Truncations and single-bit flips spread over the header and the payload."""
+    header = data.index(b"\n") + 1
+    out = [
+        (f"truncated to {n}", data[:n])
+        for n in sorted({0, 1, header - 1, header, header + 1, len(data) // 2, len(data) - 1})
+    ]
+    out.append(("one byte appended", data + b"\0"))
+    spread = np.linspace(header, len(data) - 1, flips).astype(int).tolist()
+    positions = sorted({*range(0, header, max(1, header // flips)), *spread})
+    for position in positions:
+        for bit in (0, 5, 7):
+            flipped = bytearray(data)
+            flipped[position] ^= 1 << bit
+            out.append((f"bit {bit} of byte {position} flipped", bytes(flipped)))
+    return out
+
+
+def test_every_header_bit_flip_of_a_qtable_is_detected(prepared: Path, tmp_path: Path):
+    data = (prepared / RUN / "qtable.npz").read_bytes()
+    header = data.index(b"\n") + 1
+    path = tmp_path / "qtable.npz"
+    for position in range(header):
+        for bit in range(8):
+            flipped = bytearray(data)
+            flipped[position] ^= 1 << bit
+            path.write_bytes(bytes(flipped))
+            with pytest.raises(CorruptFileError):
+                QTable.load(path)
+
+
+@pytest.mark.parametrize("name", ["checkpoint.sbc", "qtable.npz"])
+def test_damaged_run_files_raise_corrupt_file_error(prepared: Path, tmp_path: Path, name: str):
+    data = (prepared / RUN / name).read_bytes()
+    path = tmp_path / name
+    kind = (CHECKPOINT_KIND, CHECKPOINT_VERSION) if name == "checkpoint.sbc" else ("qtable", 1)
+    for label, damaged in _damages(data):
+        path.write_bytes(damaged)
+        with pytest.raises(CorruptFileError) as info:
+            if name == "qtable.npz":
+                QTable.load(path)
+            else:
+                read_checked_arrays(path, kind=kind[0], version=kind[1])
+        assert str(path) in str(info.value), label
+
+
+def test_resume_refuses_a_corrupted_checkpoint_and_leaves_it_alone(
+    prepared: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+):
+    run_dir, cache = _copy_run(prepared, tmp_path)
+    data = (run_dir / "checkpoint.sbc").read_bytes()
+    for label, damaged in _damages(data, flips=6):
+        (run_dir / "checkpoint.sbc").write_bytes(damaged)
+        before = BAD.snapshot(tmp_path)
+        code = main(["train", "--out", str(run_dir), "--cache-dir", str(cache), "--resume"])
+        err = capsys.readouterr().err
+        assert code == 2, (label, err)
+        assert err.count("\n") == 1 and "checkpoint.sbc" in err, (label, err)
+        assert BAD.snapshot(tmp_path) == before, label  # never silently replaced
+
+
+def test_a_corrupted_cache_is_reported_and_rebuilt_identically(
+    prepared: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+):
+    cache = shutil.copytree(prepared / CACHE, tmp_path / CACHE)
+    (cache_file,) = cache.glob("primitives-*.sbc")
+    original = read_checked_arrays(cache_file, kind=FORMAT, version=VERSION)
+    config = _tiny()
+    spec, units, physics = config.robot.unit_spec(), config.robot.units, config.physics
+    for label, damaged in _damages(cache_file.read_bytes(), flips=4)[::3]:
+        cache_file.write_bytes(damaged)
+        notes: list[str] = []
+        loaded = PrimitiveCache(spec, units, physics, cache, notify=notes.append)
+        assert len(loaded) == 0 and loaded.dirty, label
+        assert len(notes) == 1 and "corrupted" in notes[0] and "rebuilding" in notes[0], label
+    # Through the CLI: the run goes on, says so on stderr, and rewrites the same cache.
+    (tmp_path / "tiny.toml").write_text(BAD.tiny_toml(), encoding="utf-8")
+    code = main(["train", "--config", str(tmp_path / "tiny.toml"), "--out", str(tmp_path / RUN),
+                 "--cache-dir", str(cache), "--jobs", "1"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "corrupted" in err and "rebuilding" in err
+    rebuilt = read_checked_arrays(cache_file, kind=FORMAT, version=VERSION)
+    assert rebuilt[1] == original[1]
+    assert rebuilt[0].keys() == original[0].keys()
+    assert all(np.array_equal(rebuilt[0][k], original[0][k]) for k in original[0])
+    assert (tmp_path / RUN / "history.csv").read_bytes() == (
+        prepared / RUN / "history.csv"
+    ).read_bytes()
