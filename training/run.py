@@ -74,6 +74,8 @@ class Run:
         self.dir = Path(directory)
         self.config = config
         self.checkpoint = self.dir / CHECKPOINT
+        if self.dir.exists() and not self.dir.is_dir():
+            raise RunDirError(f"run directory {str(self.dir)!r} is a file; choose another --out")
         if resume:
             if not self.checkpoint.is_file():
                 raise RunDirError(f"cannot resume: {str(self.dir)!r} has no {CHECKPOINT}")
@@ -89,6 +91,15 @@ class Run:
                 f"run directory {str(self.dir)!r} already exists; pass --resume "
                 "to continue it or choose another --out"
             )
+        else:  # refuse now, not after the cache pre-fill, if it cannot be created
+            ancestor = self.dir.absolute().parent
+            while not ancestor.exists():
+                ancestor = ancestor.parent
+            if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+                raise RunDirError(
+                    f"cannot create run directory {str(self.dir)!r}: {str(ancestor)!r} is "
+                    + ("not a directory" if not ancestor.is_dir() else "not writable")
+                )
         self.resume = resume
 
     def create(self, trainer: Trainer) -> None:
@@ -98,9 +109,14 @@ class Run:
         either no run directory or one that ``--resume`` accepts, never one that refuses
         both a fresh start and a resume.
         """
-        self.dir.parent.mkdir(parents=True, exist_ok=True)
         staging = self.dir.parent / f".{self.dir.name}.{os.getpid()}-{time.time_ns()}.new"
-        staging.mkdir()
+        try:
+            self.dir.parent.mkdir(parents=True, exist_ok=True)
+            staging.mkdir()
+        except OSError as exc:
+            raise RunDirError(
+                f"cannot create run directory {str(self.dir)!r}: {exc.strerror or exc}"
+            ) from None
         try:
             atomic_write_text(staging / "config.toml", self.config.to_toml())
             self.save_checkpoint(trainer, staging / CHECKPOINT)
