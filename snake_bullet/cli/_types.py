@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 
 def _number(text: str, kind: type) -> float | int:
@@ -40,6 +41,19 @@ def positive_float(text: str) -> float:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
     return value
+
+
+def directory(text: str) -> str:
+    """A folder that may not exist yet, but is not (and does not lie under) a file."""
+    path = Path(text)
+    for candidate in (path, *path.parents):
+        if candidate.exists():
+            if not candidate.is_dir():
+                raise argparse.ArgumentTypeError(
+                    f"expected a directory, got {text!r} ({str(candidate)!r} is a file)"
+                )
+            break
+    return text
 
 
 def int_range(text: str) -> list[int]:

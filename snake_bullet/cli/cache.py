@@ -7,7 +7,7 @@ import os
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import positive_int
+from snake_bullet.cli._types import directory, positive_int
 
 
 def add_parser(sub: Any) -> None:
@@ -18,7 +18,7 @@ def add_parser(sub: Any) -> None:
     for q in (fill, info):
         q.add_argument("--config", help="TOML config (default: the paper's values)")
         q.add_argument("--units", type=positive_int, help="number of units N")
-        q.add_argument("--cache-dir", help="cache directory")
+        q.add_argument("--cache-dir", type=directory, help="cache directory")
     fill.add_argument(
         "--jobs",
         type=positive_int,

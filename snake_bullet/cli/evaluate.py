@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from snake_bullet.cli._types import directory
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("evaluate", help="roll out a trained run's greedy policy")
@@ -15,7 +17,7 @@ def add_parser(sub: Any) -> None:
         help="greedy (argmax-Q) rollout; the only mode, accepted for clarity",
     )
     p.add_argument("--gif", help="also write an animated GIF of the rollout")
-    p.add_argument("--cache-dir", help="primitive cache directory")
+    p.add_argument("--cache-dir", type=directory, help="primitive cache directory")
     p.set_defaults(func=_run)
 
 

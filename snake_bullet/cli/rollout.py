@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import finite_float, positive_float, positive_int
+from snake_bullet.cli._types import directory, finite_float, positive_float, positive_int
 from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
 from snake_bullet.rollout import rollout, summarize
 
@@ -43,7 +43,7 @@ def add_parser(subparsers: Any) -> None:
         help="cached: exact motion primitives (default with coulomb friction); "
         "full: continuous PyBullet (default with native)",
     )
-    parser.add_argument("--cache-dir", help="primitive cache directory")
+    parser.add_argument("--cache-dir", type=directory, help="primitive cache directory")
     parser.add_argument(
         "--gif", metavar="PATH", help="also write the rollout as an animated GIF (TinyRenderer)"
     )

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import nonnegative_int, positive_int
+from snake_bullet.cli._types import directory, nonnegative_int, positive_int
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
@@ -17,6 +17,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
     p.add_argument(
         "--cache-dir",
+        type=directory,
         help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
     )
 
