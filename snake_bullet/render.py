@@ -468,4 +468,9 @@ def write_gif(
     if stack.ndim != 4 or stack.shape[-1] not in (3, 4):
         raise ConfigError(expected("frames", "(H, W, 3) RGB images", stack.shape[1:]))
     data = iio.imwrite("<bytes>", stack, extension=".gif", duration=1000.0 / fps, loop=0)
-    return atomic_write_bytes(path, data)
+    try:
+        return atomic_write_bytes(path, data)
+    except OSError as exc:
+        raise ConfigError(
+            expected("GIF path", "a writable file path", str(path)) + f" ({exc.strerror})"
+        ) from exc

@@ -144,6 +144,9 @@ def test_write_gif_bounds_the_frame_count(tmp_path):
         write_gif([], tmp_path / "none.gif")
     with pytest.raises(ConfigError):
         write_gif(frames, tmp_path / "bad.gif", fps=0)
+    (tmp_path / "file").write_text("not a directory")
+    with pytest.raises(ConfigError, match="GIF path"):
+        write_gif(frames, tmp_path / "file" / "x.gif")
 
 
 # -- the CLI -----------------------------------------------------------------------------
