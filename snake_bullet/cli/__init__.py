@@ -44,12 +44,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit code so tests can call it in-process."""
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except KeyboardInterrupt:  # Ctrl-C while the subcommands import
+        print("snake-bullet: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(list(argv) if argv is not None else None)
     try:
         return int(args.func(args) or 0)
     except SnakeBulletError as exc:
         print(f"snake-bullet {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the environment (disk full, permissions), not the input
+        where = f": {exc.filename!r}" if exc.filename else ""
+        print(f"snake-bullet {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"snake-bullet {args.command}: interrupted", file=sys.stderr)
