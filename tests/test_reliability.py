@@ -112,9 +112,9 @@ def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(
     assert lines[0].startswith(f"snake-bullet {case.argv[0]}: error: "), err
     assert case.expect in err, err
     assert BAD.snapshot(tmp_path) == before, "a refused command changed its folder"
-    if "--out" in case.argv and not case.needs_run:
+    if "--out" in case.argv:
         target = case.argv[case.argv.index("--out") + 1]
-        assert not (tmp_path / target).exists()
+        assert (tmp_path / target).exists() == (target in before)
     assert not (tmp_path / CACHE).exists() or case.needs_run
 
 
@@ -129,7 +129,8 @@ def test_the_table_covers_every_kind_of_bad_input():
         "actions-char", "unit-missing-config", "unit-malformed-config", "unit-no-joint-config",
         "unit-two-joints-config", "gen-unit-malformed", "gen-unit-no-joint",
         "gen-unit-two-joints", "run-exists", "resume-no-checkpoint", "resume-config-differs",
-        "resume-truncated", "resume-bitflip", "evaluate-qtable-bitflip",
+        "resume-truncated", "resume-bitflip", "evaluate-qtable-bitflip", "out-is-file",
+        "cache-dir-file",
     ):  # fmt: skip
         assert required in names
 
@@ -301,6 +302,26 @@ def test_ctrl_c_while_writing_results_keeps_the_checkpoint_and_resumes(
     assert QTable.load(tmp_path / RUN / "qtable.npz").equals(
         QTable.load(prepared / RUN / "qtable.npz")
     )
+
+
+def test_disk_full_is_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch
+):
+    import errno
+
+    from snake_bullet import primitives
+
+    def full(path: Any, *args: Any, **kwargs: Any) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(primitives, "write_checked_arrays", full)
+    (tmp_path / "tiny.toml").write_text(BAD.tiny_toml(), encoding="utf-8")
+    code = main(["cache", "fill", "--config", str(tmp_path / "tiny.toml"), "--cache-dir",
+                 str(tmp_path / CACHE), "--jobs", "1"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
+    assert not (tmp_path / CACHE).exists()
 
 
 # -- 3. corruption -------------------------------------------------------------------------
