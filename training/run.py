@@ -92,9 +92,7 @@ class Run:
                 "to continue it or choose another --out"
             )
         else:  # refuse now, not after the cache pre-fill, if it cannot be created
-            ancestor = self.dir.absolute().parent
-            while not ancestor.exists():
-                ancestor = ancestor.parent
+            ancestor = next(p for p in (self.dir.parent, *self.dir.parent.parents) if p.exists())
             if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
                 raise RunDirError(
                     f"cannot create run directory {str(self.dir)!r}: {str(ancestor)!r} is "
