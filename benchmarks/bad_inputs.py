@@ -194,7 +194,7 @@ CASES: tuple[Case, ...] = (
     ),
     # -- generate ------------------------------------------------------------------------
     _generate("gen-units-0", "generate: units 0", "--units", "--units", "0"),
-    _generate("gen-link", "generate: radius ≥ link_length/2", "link_length/2",
+    _generate("gen-link", "generate: link length ≤ 2 × radius", "link_length/2",
               "--units", "2", "--link-length", "0.05"),
     _generate("gen-radius", "generate: radius ≥ link_length/2", "radius",
               "--units", "2", "--radius", "0.1"),
