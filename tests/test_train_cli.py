@@ -74,3 +74,16 @@ def test_native_friction_falls_back_to_the_full_backend(tmp_path, capsys) -> Non
     assert "using the full backend" in capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["backend"] == "full"
+
+
+def test_evaluate_writes_a_gif(tmp_path, cache) -> None:
+    import imageio.v3 as iio
+
+    out = tmp_path / "run"
+    assert main(["train", *TINY, "--out", str(out), "--cache-dir", cache]) == 0
+    gif = tmp_path / "greedy.gif"
+    assert main(["evaluate", "--run", str(out), "--gif", str(gif), "--cache-dir", cache]) == 0
+    frames = iio.imread(gif, index=None)
+    # Bounded (write_gif subsamples to <= 120; the GIF encoder also merges identical frames).
+    assert 1 < len(frames) <= 120
+    assert frames.shape[-1] == 3

@@ -7,9 +7,7 @@ module (PyBullet, the learner's task) loads when ``gymnasium.make`` builds one.
 
 ``import snake_bullet`` registers them too, and ``gymnasium.make
 ("snake_bullet:SnakeBullet/Reach-v0")`` imports the package first by itself.
-The ``gymnasium.envs`` entry point in ``pyproject.toml`` names
-:func:`register_envs` for plugin loaders; gymnasium >= 1.0 no longer loads
-such plugins on its own.
+Gymnasium >= 1.0 has no entry-point plugin mechanism, so none is declared.
 """
 
 from __future__ import annotations
