@@ -16,9 +16,12 @@ checkpoint on disk must be the newest one written (at least the last one seen,
 at most one interval later) with as many history rows as trials, so the resume
 recomputes at most one interval.
 
-SIGKILL is repeated three times with different kill times; SIGINT once, after
-training has begun: exit code 130, a message naming ``--resume``, and a
-checkpoint at exactly the trial it stopped at (nothing recomputed).  The four
+SIGKILL is repeated three times with different kill times.  SIGINT is sent once,
+in the trial loop: as soon as the checkpoints pass a trial count drawn uniform in
+[0.3, 0.9] x the trials (a time would often land after the loop, the loop being
+fast); it must give exit code 130, one message naming ``--resume``, and a
+checkpoint at exactly the trial it stopped at (nothing recomputed).  Ctrl-C after
+the loop is tested in-process in ``test_reliability.py``.  The four
 interrupted runs go two at a time (2 cores), so the file takes ~30 s.
 """
 
@@ -63,6 +66,8 @@ class Scenario:
     signal: int
     delay: float
     out: Path
+    #: Signal once a checkpoint with at least this many trials is seen (else by time).
+    at_trials: int | None = None
     #: (seconds since start, trials_done) of every checkpoint read while it ran.
     seen: list[tuple[float, int]] = field(default_factory=list)
     #: Trials in the checkpoint on disk right after the signal (None: no run dir yet).
@@ -139,8 +144,11 @@ def _interrupt(scenario: Scenario, setup: dict) -> Scenario:
                         raise AssertionError(f"torn checkpoint seen while running: {exc}") from None
                     if not scenario.seen or scenario.seen[-1][1] != meta["trials_done"]:
                         scenario.seen.append((elapsed, meta["trials_done"]))
-                training = any(t > 0 for _, t in scenario.seen)
-                if elapsed >= scenario.delay and (scenario.signal == signal.SIGKILL or training):
+                if scenario.at_trials is None:
+                    due = elapsed >= scenario.delay
+                else:
+                    due = any(t >= scenario.at_trials for _, t in scenario.seen)
+                if due:
                     proc.send_signal(scenario.signal)
                     break
                 time.sleep(0.02)
@@ -198,19 +206,21 @@ def _check_checkpoints(scenario: Scenario) -> None:
 def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
     rng = np.random.Generator(np.random.PCG64(KILL_SEED))
     wall = float(setup["wall"])
-    delays = rng.uniform(0.3, 0.9, size=REPEATS + 1) * wall
+    delays = rng.uniform(0.3, 0.9, size=REPEATS) * wall
+    at_trials = int(rng.uniform(0.3, 0.9) * TRIALS)
     scenarios = [
         Scenario(signal.SIGKILL, float(d), setup["root"] / f"kill{i}")
         for i, d in enumerate(delays[:REPEATS])
-    ] + [Scenario(signal.SIGINT, float(delays[REPEATS]), setup["root"] / "sigint")]
+    ] + [Scenario(signal.SIGINT, 0.0, setup["root"] / "sigint", at_trials=at_trials)]
     with ThreadPoolExecutor(max_workers=2) as pool:
         done = list(pool.map(lambda s: _interrupt(s, setup), scenarios))
     report = [f"uninterrupted: {wall:.2f}s"]
     for scenario in done:
         last = scenario.seen[-1][1] if scenario.seen else None
+        moment = f"{scenario.delay:.2f}s" if scenario.at_trials is None else f"{at_trials} trials"
         report.append(
-            f"{signal.Signals(scenario.signal).name} at {scenario.delay:.2f}s: "
-            f"exit {scenario.code}, checkpoint {scenario.on_disk}, resumes {scenario.resumes}, "
+            f"{signal.Signals(scenario.signal).name} at {moment}: exit {scenario.code}, "
+            f"checkpoint {scenario.on_disk}, resumes {scenario.resumes}, "
             f"{len(scenario.seen)} checkpoints seen, the last at {last} trials"
         )
         _check_checkpoints(scenario)
@@ -218,14 +228,14 @@ def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
         if scenario.signal == signal.SIGKILL:
             assert scenario.code == -signal.SIGKILL or scenario.code == 0
         else:
-            if scenario.code != 0:  # 0: it finished before the signal arrived
-                assert scenario.code == 130, scenario.stderr
-                assert "--resume" in scenario.stderr
-                assert "Traceback" not in scenario.stderr
-                stopped = [line for line in scenario.stderr.splitlines() if "interrupted" in line]
-                assert len(stopped) == 1, scenario.stderr
-                if "after" in stopped[0]:  # stopped in the trial loop: nothing to recompute
-                    assert f"after {scenario.on_disk} trials" in stopped[0]
+            assert scenario.code == 130, scenario.stderr
+            assert "Traceback" not in scenario.stderr
+            stopped = [line for line in scenario.stderr.splitlines() if "interrupted" in line]
+            assert len(stopped) == 1, scenario.stderr
+            assert "--resume" in stopped[0]
+            # Stopped in the trial loop, past the drawn count, with nothing to recompute.
+            assert f"after {scenario.on_disk} trials" in stopped[0], stopped[0]
+            assert at_trials <= scenario.on_disk < TRIALS
     print("\n".join(report))
     # At least one repetition must actually have been resumed from a checkpoint.
     assert any(s.resumes for s in done), report
