@@ -21,12 +21,20 @@ in the trial loop: as soon as the checkpoints pass a trial count drawn uniform i
 [0.3, 0.9] x the trials (a time would often land after the loop, the loop being
 fast); it must give exit code 130, one message naming ``--resume``, and a
 checkpoint at exactly the trial it stopped at (nothing recomputed).  Ctrl-C after
-the loop is tested in-process in ``test_reliability.py``.  The four
-interrupted runs go two at a time (2 cores), so the file takes ~30 s.
+the loop is tested in-process in ``test_reliability.py``.  The four interrupted
+runs go two at a time (2 cores).
+
+``snake-bullet sweep`` (when it is there): a 4-cell sweep killed part-way through
+a cell after 1..3 finished cells keeps those cell files byte for byte (not
+recomputed; the rerun reports them as already done) and ends with the same cells
+and ``results.csv`` as an uninterrupted sweep, wall times aside.
+
+The file takes ~35 s, so it is marked ``slow``.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -46,6 +54,8 @@ from snake_bullet.errors import CorruptFileError
 from snake_bullet.io import read_checked_arrays
 from training.qtable import QTable
 from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION
+
+pytestmark = pytest.mark.slow
 
 TRIALS, EVERY = 3000, 100
 CONFIG = {
@@ -239,3 +249,87 @@ def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
     print("\n".join(report))
     # At least one repetition must actually have been resumed from a checkpoint.
     assert any(s.resumes for s in done), report
+
+
+# -- the sweep -----------------------------------------------------------------------------
+def _sweep_available() -> bool:
+    import importlib.util
+
+    from snake_bullet.cli import COMMANDS
+
+    return "sweep" in COMMANDS and importlib.util.find_spec("training.sweep") is not None
+
+
+SWEEP_SEED = 20240602
+
+
+def _sweep(setup: dict, out: Path) -> list[str]:
+    return [sys.executable, "-m", "snake_bullet.cli", "sweep", "--config", str(setup["config"]),
+            "--units", "3", "--past", "1,2", "--seeds", "2", "--trials", "800", "--jobs", "1",
+            "--cache-dir", str(setup["cache"]), "--no-plots", "--out", str(out)]  # fmt: skip
+
+
+def _rows_without_wall(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with path.open(newline="", encoding="utf-8") as handle:
+        return [{k: v for k, v in row.items() if k != "wall_s"} for row in csv.DictReader(handle)]
+
+
+def _cell_without_wall(path: Path) -> dict:
+    record = json.loads(path.read_text(encoding="utf-8"))
+    record["row"].pop("wall_s", None)
+    return record
+
+
+@pytest.mark.skipif(not _sweep_available(), reason="snake-bullet sweep is not there yet")
+def test_a_killed_sweep_keeps_its_finished_cells_and_ends_identical(setup):
+    root = Path(setup["root"])
+    baseline, killed = root / "sweep-baseline", root / "sweep-killed"
+    started = time.perf_counter()
+    result = subprocess.run(_sweep(setup, baseline), capture_output=True, text=True,
+                            timeout=TIMEOUT, env=_env())  # fmt: skip
+    wall = time.perf_counter() - started
+    assert result.returncode == 0, result.stderr
+    cells = sorted(p.name for p in (baseline / "cells").glob("*.json"))
+    assert len(cells) == 4
+
+    # Kill after a drawn number of finished cells (1..3) plus a drawn part of the next,
+    # so there are finished cells to keep and one cell is cut short.
+    rng = np.random.Generator(np.random.PCG64(SWEEP_SEED))
+    finished = sorted(p.stat().st_mtime for p in (baseline / "cells").glob("*.json"))
+    per_cell = min(b - a for a, b in itertools.pairwise(finished))
+    done_before, extra = int(rng.integers(1, 4)), float(rng.uniform(0.1, 0.8)) * per_cell
+    proc = subprocess.Popen(_sweep(setup, killed), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=_env())  # fmt: skip
+    try:
+        while proc.poll() is None and len(list((killed / "cells").glob("*.json"))) < done_before:
+            time.sleep(0.01)
+        time.sleep(extra)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    kept = {p.name: p.read_bytes() for p in (killed / "cells").glob("*.json")}
+    for name in kept:  # every cell file on disk is whole (atomic writes)
+        _cell_without_wall(killed / "cells" / name)
+
+    result = subprocess.run(_sweep(setup, killed), capture_output=True, text=True,
+                            timeout=TIMEOUT, env=_env())  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert f"({len(kept)} already done)" in result.stdout, (len(kept), result.stdout)
+    for name, data in kept.items():  # finished cells are kept, not recomputed
+        assert (killed / "cells" / name).read_bytes() == data, name
+    assert sorted(p.name for p in (killed / "cells").glob("*.json")) == cells
+    for name in cells:
+        assert _cell_without_wall(killed / "cells" / name) == _cell_without_wall(
+            baseline / "cells" / name
+        ), name
+    assert _rows_without_wall(killed / "results.csv") == _rows_without_wall(
+        baseline / "results.csv"
+    )
+    assert len(kept) >= done_before
+    print(f"sweep: uninterrupted {wall:.2f}s, killed {extra:.2f}s after cell {done_before}, "
+          f"{len(kept)} of 4 kept")  # fmt: skip
