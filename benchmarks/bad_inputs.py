@@ -8,17 +8,23 @@ and checks exit code 2, exactly one line on stderr, no traceback, and that
 nothing in the folder was created or changed.  This script prints the table as
 markdown for ``docs/reliability.md``::
 
-    python benchmarks/bad_inputs.py > /tmp/table.md    # ~10 s
+    python benchmarks/bad_inputs.py > /tmp/table.md                # in-process, ~5 s
+    python benchmarks/bad_inputs.py --subprocess > /tmp/table.md   # real processes, ~50 s
 
-It exits 1 if any case does not give exit code 2 and one line on stderr.
+``--subprocess`` runs every case as ``python -m snake_bullet.cli ...``, so the
+stderr is exactly what a user sees (a C library printing to fd 2 would show).
+It exits 1 if any case does not give exit code 2 and one line on stderr, or
+changes its folder.
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import io
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -318,11 +324,26 @@ def run_case(case: Case, folder: Path) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+def run_process(case: Case, folder: Path) -> tuple[int, str, str]:
+    """Run one case as a real ``python -m snake_bullet.cli`` process inside ``folder``."""
+    result = subprocess.run(
+        [sys.executable, "-m", "snake_bullet.cli", *case.argv],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    return result.returncode, result.stdout, result.stderr
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("`", "'")
 
 
-def main_table() -> int:
+def main_table(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--subprocess", action="store_true", help="one real process per case")
+    runner = run_process if parser.parse_args(argv).subprocess else run_case
     failures = 0
     rows = ["| bad input | command | exit | message (stderr, one line) |", "|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as tmp:
@@ -333,7 +354,7 @@ def main_table() -> int:
             set_up(case, folder, prepared if case.needs_run else None)
             before = snapshot(folder)
             try:
-                code, out, err = run_case(case, folder)
+                code, out, err = runner(case, folder)
             except Exception as exc:  # a gap: report it instead of stopping the table
                 code, out, err = -1, "", f"uncaught {type(exc).__name__}: {exc}\n"
             ok = (
