@@ -325,6 +325,12 @@ def test_disk_full_is_one_line_and_exit_2(
 
 
 # -- 3. corruption -------------------------------------------------------------------------
+def _put(path: Path, data: bytes) -> None:
+    """Replace a file by a new one (overwriting in place is ~100x slower on ext4)."""
+    path.unlink(missing_ok=True)
+    path.write_bytes(data)
+
+
 def _damages(data: bytes, flips: int = 48) -> list[tuple[str, bytes]]:
     """Truncations and single-bit flips spread over the header and the payload."""
     header = data.index(b"\n") + 1
@@ -351,7 +357,7 @@ def test_every_header_bit_flip_of_a_qtable_is_detected(prepared: Path, tmp_path:
         for bit in range(8):
             flipped = bytearray(data)
             flipped[position] ^= 1 << bit
-            path.write_bytes(bytes(flipped))
+            _put(path, bytes(flipped))
             with pytest.raises(CorruptFileError):
                 QTable.load(path)
 
@@ -362,7 +368,7 @@ def test_damaged_run_files_raise_corrupt_file_error(prepared: Path, tmp_path: Pa
     path = tmp_path / name
     kind = (CHECKPOINT_KIND, CHECKPOINT_VERSION) if name == "checkpoint.sbc" else ("qtable", 1)
     for label, damaged in _damages(data):
-        path.write_bytes(damaged)
+        _put(path, damaged)
         with pytest.raises(CorruptFileError) as info:
             if name == "qtable.npz":
                 QTable.load(path)
@@ -377,7 +383,7 @@ def test_resume_refuses_a_corrupted_checkpoint_and_leaves_it_alone(
     run_dir, cache = _copy_run(prepared, tmp_path)
     data = (run_dir / "checkpoint.sbc").read_bytes()
     for label, damaged in _damages(data, flips=6):
-        (run_dir / "checkpoint.sbc").write_bytes(damaged)
+        _put(run_dir / "checkpoint.sbc", damaged)
         before = BAD.snapshot(tmp_path)
         code = main(["train", "--out", str(run_dir), "--cache-dir", str(cache), "--resume"])
         err = capsys.readouterr().err
@@ -395,7 +401,7 @@ def test_a_corrupted_cache_is_reported_and_rebuilt_identically(
     config = _tiny()
     spec, units, physics = config.robot.unit_spec(), config.robot.units, config.physics
     for label, damaged in _damages(cache_file.read_bytes(), flips=4)[::3]:
-        cache_file.write_bytes(damaged)
+        _put(cache_file, damaged)
         notes: list[str] = []
         loaded = PrimitiveCache(spec, units, physics, cache, notify=notes.append)
         assert len(loaded) == 0 and loaded.dirty, label
