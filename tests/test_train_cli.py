@@ -87,3 +87,17 @@ def test_evaluate_writes_a_gif(tmp_path, cache) -> None:
     # Bounded (write_gif subsamples to <= 120; the GIF encoder also merges identical frames).
     assert 1 < len(frames) <= 120
     assert frames.shape[-1] == 3
+
+
+def test_resume_refuses_a_checkpoint_from_another_config(tmp_path, cache, capsys) -> None:
+    """A hand-edited config.toml cannot silently continue a checkpoint it did not write."""
+    out = tmp_path / "run"
+    assert main(["train", *TINY, "--out", str(out), "--cache-dir", cache]) == 0
+    config = out / "config.toml"
+    config.write_text(config.read_text().replace("alpha = 0.5", "alpha = 0.25"))
+    checkpoint = (out / "checkpoint.sbc").read_bytes()
+    capsys.readouterr()
+    code = main(["train", "--out", str(out), "--resume", "--trials", "50", "--cache-dir", cache])
+    err = capsys.readouterr().err
+    assert code == 2 and "different config" in err and len(err.strip().splitlines()) == 1
+    assert (out / "checkpoint.sbc").read_bytes() == checkpoint

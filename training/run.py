@@ -146,6 +146,13 @@ class Run:
         arrays, meta = read_checked_arrays(
             self.checkpoint, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
         )
+        digest = trainer.config.digest(exclude_trials=True)
+        if meta.get("config_digest") != digest:
+            raise RunDirError(
+                f"cannot resume {str(self.dir)!r}: its checkpoint was written by a different "
+                f"config (expected digest {digest}, got {meta.get('config_digest')!r}); was "
+                "config.toml edited by hand?"
+            )
         trainer.load_state_arrays(arrays, meta)
 
     # -- results ------------------------------------------------------------------
