@@ -1,0 +1,90 @@
+"""``snake-bullet sweep``: the learner over a grid of (N, p, seed), resumable, in parallel."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from typing import Any
+
+from snake_bullet.cli._types import int_range, positive_int
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "sweep",
+        help="train every (N, p, seed) cell; results.csv and figures",
+        description=(
+            "Run the paper's learner for every (units N, action memory p, seed) cell on the "
+            "cached backend. Each N's primitive cache is pre-filled once in parallel; finished "
+            "cells are written to OUT/cells/ and skipped on a rerun; OUT/results.csv has one "
+            "row per cell and OUT/figures/ the plots."
+        ),
+    )
+    parser.add_argument(
+        "--units", type=int_range, default=[3, 5, 7, 9], help="N values, e.g. 3,5,7,9 or 3..9"
+    )
+    parser.add_argument(
+        "--past", type=int_range, default=list(range(11)), help="p values, e.g. 0..10"
+    )
+    parser.add_argument(
+        "--seeds", type=positive_int, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
+    )
+    parser.add_argument(
+        "--trials", type=positive_int, help="trials per cell (default: the config's)"
+    )
+    parser.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    parser.add_argument("--out", default="runs/sweep", help="sweep directory (default runs/sweep)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local")
+    parser.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
+    parser.add_argument("--config", help="TOML config for everything but N, p, seed, trials")
+    parser.add_argument(
+        "--cache-dir",
+        help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
+    )
+    parser.add_argument("--figures", help="figure directory (default OUT/figures)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from training.config import load_config
+    from training.sweep import Sweep, import_ray, plan_cells, summary_markdown
+
+    if args.executor == "ray":
+        import_ray()  # fail fast with the install hint, before any work
+    elif args.address:
+        print(
+            "snake-bullet sweep: note: --address is only used with --executor ray", file=sys.stderr
+        )
+    config = load_config(args.config)
+    trials = args.trials if args.trials is not None else config.learning.trials
+    cells = plan_cells(args.units, args.past, range(args.seeds), trials)
+    sweep = Sweep(
+        args.out,
+        config,
+        cells,
+        cache_dir=args.cache_dir,
+        jobs=args.jobs,
+        executor=args.executor,
+        address=args.address,
+    )
+    start = time.perf_counter()
+    skipped = len(cells) - len(sweep.pending())
+    rows = sweep.run()
+    wall = time.perf_counter() - start
+    print(summary_markdown(rows), end="")
+    print(
+        f"{len(cells)} cells ({skipped} already done) in {wall:.1f} s "
+        f"(prefill {sweep.timings.get('prefill_s', 0.0):.1f} s, cells "
+        f"{sweep.timings.get('cells_s', 0.0):.1f} s, {sweep.jobs} jobs, {args.executor})"
+    )
+    print(f"results: {os.path.join(args.out, 'results.csv')}")
+    if not args.no_plots:
+        from training.plots_sweep import plot_sweep
+        from training.sweep import read_results
+
+        figures = plot_sweep(args.out, read_results(sweep.results_path), args.figures)
+        print("figures: " + ", ".join(str(f) for f in figures))
+    return 0

@@ -1,0 +1,186 @@
+"""Learning sweep: resumability, results.csv, metrics, plots, CLI errors and the Ray executor."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import training.sweep as sweep_module
+from snake_bullet.cli import main
+from snake_bullet.errors import ConfigError, RunDirError
+from training.config import load_config
+from training.sweep import (
+    COLUMNS,
+    Cell,
+    Sweep,
+    first_reaching,
+    history_metrics,
+    learning_window,
+    plan_cells,
+    read_results,
+)
+
+TINY = {"units": [2], "pasts": [0, 1], "seeds": [0], "trials": 30}
+
+
+def _sweep(out: Path, cache: Path, jobs: int = 1, **kwargs: object) -> Sweep:
+    cells = plan_cells(TINY["units"], TINY["pasts"], TINY["seeds"], TINY["trials"])
+    return Sweep(
+        out, load_config(), cells, cache_dir=str(cache), jobs=jobs, progress=False, **kwargs
+    )
+
+
+def _snapshot(directory: Path) -> dict[str, tuple[int, bytes]]:
+    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in directory.glob("*.json")}
+
+
+def _rows_without_wall(path: Path) -> list[dict[str, object]]:
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in read_results(path)]
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> tuple[Path, Path, list[dict[str, object]]]:
+    out, cache = tmp_path / "sweep", tmp_path / "cache"
+    rows = _sweep(out, cache).run()
+    return out, cache, rows
+
+
+def test_resume_skips_finished_cells(tiny, monkeypatch) -> None:
+    out, cache, rows = tiny
+    assert len(rows) == 2
+    before = _snapshot(out / "cells")
+    assert sorted(before) == ["N2-p0-s0-t30.json", "N2-p1-s0-t30.json"]
+
+    def must_not_run(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a finished cell ran again")
+
+    monkeypatch.setattr(sweep_module, "run_cell", must_not_run)
+    again = _sweep(out, cache)
+    assert again.pending() == []
+    assert again.run() == rows
+    assert _snapshot(out / "cells") == before  # same bytes, same mtimes: nothing rewritten
+
+
+def test_resume_runs_only_missing_cells(tiny, monkeypatch) -> None:
+    out, cache, _ = tiny
+    (out / "cells" / "N2-p1-s0-t30.json").unlink()
+    kept = _snapshot(out / "cells")
+    calls: list[str] = []
+    real = sweep_module.run_cell
+
+    def counting(base, cell, *args, **kwargs):
+        calls.append(cell.name)
+        return real(base, cell, *args, **kwargs)
+
+    monkeypatch.setattr(sweep_module, "run_cell", counting)
+    _sweep(out, cache).run()
+    assert calls == ["N2-p1-s0-t30"]
+    assert {k: v for k, v in _snapshot(out / "cells").items() if k in kept} == kept
+    assert len(read_results(out / "results.csv")) == 2
+
+
+def test_results_csv_columns_and_values(tiny) -> None:
+    out, _, _ = tiny
+    with (out / "results.csv").open(newline="") as handle:
+        reader = csv.reader(handle)
+        header = next(reader)
+        body = list(reader)
+    assert tuple(header) == COLUMNS
+    assert len(body) == 2
+    for row in read_results(out / "results.csv"):
+        assert (row["units"], row["seed"], row["trials"]) == (2, 0, 30)
+        assert row["window"] == learning_window(30) == 6
+        assert 0.0 <= row["success_rate_last10"] <= 1.0
+        assert row["greedy_steps"] == "fails" or isinstance(row["greedy_steps"], int)
+        assert row["cache_misses"] == 0  # the pre-fill covered every reachable primitive
+        assert row["states_visited"] >= 1 and row["wall_s"] > 0
+    record = json.loads((out / "cells" / "N2-p0-s0-t30.json").read_text())
+    assert record["cell"] == {"units": 2, "past": 0, "seed": 0, "trials": 30}
+    assert sum(record["outcome_counts"].values()) == 30
+
+
+def test_process_pool_matches_inline_run(tiny, tmp_path: Path) -> None:
+    out, cache, _ = tiny
+    pooled = tmp_path / "pooled"
+    _sweep(pooled, cache, jobs=2).run()
+    assert _rows_without_wall(pooled / "results.csv") == _rows_without_wall(out / "results.csv")
+
+
+def test_directory_with_another_config_is_refused(tiny) -> None:
+    out, cache, _ = tiny
+    other = load_config(**{"learning.alpha": 0.25})
+    cells = plan_cells([2], [0], [0], 30)
+    with pytest.raises(RunDirError, match=r"learning\.alpha"):
+        Sweep(out, other, cells, cache_dir=str(cache), jobs=1, progress=False).run()
+
+
+def test_figures_are_small_pngs(tiny, tmp_path: Path) -> None:
+    from training.plots_sweep import plot_sweep
+
+    out, _, _ = tiny
+    figures = plot_sweep(out, figures=tmp_path / "figs")
+    assert len(figures) == 4
+    for figure in figures:
+        data = figure.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) < 150_000
+
+
+def test_first_reaching_and_metrics() -> None:
+    wins = np.array([0, 0, 1, 1, 0, 1, 1, 1])
+    assert first_reaching(wins, 2, 0.5) == 3  # trials 2..3 hold one success
+    assert first_reaching(wins, 2, 0.9) == 4  # trials 3..4
+    assert first_reaching(wins, 3, 0.9) == 8  # trials 6..8
+    assert first_reaching(wins, 9, 0.5) is None  # fewer trials than the window
+    assert first_reaching(np.zeros(10), 2, 0.5) is None
+    assert learning_window(20000) == 1000 and learning_window(3000) == 600
+    assert learning_window(3) == 1
+    m = history_metrics([1] * 90 + [0] * 10, [5] * 90 + [7] * 10)
+    assert m["success_rate_last10"] == 1.0 and m["mean_steps_success_last10"] == 7.0
+    assert m["window"] == 20 and m["trial_to_50"] == 100 and m["trial_to_90"] is None
+
+
+def test_plan_cells_validates() -> None:
+    cells = plan_cells([3, 2, 3], [1, 0], range(2), 10)
+    assert cells[0] == Cell(2, 0, 0, 10) and len(cells) == 8
+    with pytest.raises(ConfigError):
+        plan_cells([], [0], [0], 10)
+    with pytest.raises(ConfigError):
+        plan_cells([2], [-1], [0], 10)
+    with pytest.raises(ConfigError):
+        plan_cells([2], [0], [0], 0)
+
+
+def test_cli_sweep_and_missing_ray(tmp_path: Path, monkeypatch, capsys) -> None:
+    out = tmp_path / "cli"
+    args = ["sweep", "--units", "2", "--past", "0", "--seeds", "1", "--trials", "20"]
+    args += ["--jobs", "1", "--out", str(out), "--cache-dir", str(tmp_path / "c"), "--no-plots"]
+    assert main(args) == 0
+    assert "1 cells (0 already done)" in capsys.readouterr().out
+    assert main(args) == 0
+    assert "1 cells (1 already done)" in capsys.readouterr().out
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    assert main([*args, "--executor", "ray"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "pip install" in err and "ray" in err
+
+
+def test_ray_executor_matches_local(tiny, tmp_path: Path) -> None:
+    ray = pytest.importorskip("ray", reason="ray is optional: pip install 'snake-bullet[ray]'")
+    out, cache, _ = tiny
+    remote = tmp_path / "ray"
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        _sweep(remote, cache, jobs=2, executor="ray").run()
+        assert _rows_without_wall(remote / "results.csv") == _rows_without_wall(out / "results.csv")
+        before = _snapshot(remote / "cells")
+        again = _sweep(remote, cache, jobs=2, executor="ray")
+        assert again.pending() == []
+        again.run()
+        assert _snapshot(remote / "cells") == before
+    finally:
+        ray.shutdown()

@@ -1,0 +1,623 @@
+"""Learning sweep over body length N, action memory p and seed: resumable and parallel.
+
+Every ``(N, p, seed)`` cell is one full training run of the paper's learner on
+the cached backend.  Before any cell starts, the primitive cache of each N is
+filled once, in parallel, with every reachable ``(shape, target)`` pair, so the
+cells only read it (a rare lazy miss in a cell is still correct).
+
+On disk, ``DIR/sweep.json`` records the base config (without the four per-cell
+keys), ``DIR/cells/<cell>.json`` holds one finished cell (its row, learning
+curve and greedy rollout summary), and ``DIR/results.csv`` is regenerated from
+the cell files after every finished cell.  All writes are atomic, so a killed
+sweep loses only the cells that were running, and a rerun skips finished cells.
+
+Executors: ``local`` (spawned worker processes, or in-process for one job) and
+``ray`` (optional dependency; the same cells as Ray tasks, results written by
+the driver, the prefilled cache shipped through the object store).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from snake_bullet.configio import from_mapping
+from snake_bullet.errors import ConfigError, CorruptFileError, RunDirError, expected
+from snake_bullet.io import atomic_write_bytes, atomic_write_text
+from training.config import TrainConfig, diff_configs
+from training.task import OUTCOMES, SUCCESS
+
+FORMAT = "snake-bullet-sweep"
+VERSION = 1
+EXECUTORS = ("local", "ray")
+#: Per-cell keys; everything else in the config is shared by the whole sweep.
+CELL_KEYS = ("robot.units", "encoding.past", "learning.seed", "learning.trials")
+#: Rolling window (trials) for ``trial_to_50`` / ``trial_to_90``, capped at ``trials // 5``.
+MAX_WINDOW = 1000
+#: Skip the exhaustive pre-fill when the propagation graph exceeds this many shapes.
+PREFILL_MAX_NODES = 200_000
+#: Learning-curve points stored per cell (success fraction per block of trials).
+CURVE_POINTS = 100
+
+COLUMNS = (
+    "units",
+    "past",
+    "seed",
+    "trials",
+    "window",
+    "success_rate_last10",
+    "trial_to_50",
+    "trial_to_90",
+    "mean_steps_success_last10",
+    "greedy_steps",
+    "greedy_outcome",
+    "states_visited",
+    "n_states",
+    "cache_misses",
+    "wall_s",
+)
+
+
+@dataclass(frozen=True, order=True)
+class Cell:
+    """One training run of the sweep."""
+
+    units: int
+    past: int
+    seed: int
+    trials: int
+
+    @property
+    def name(self) -> str:
+        return f"N{self.units}-p{self.past}-s{self.seed}-t{self.trials}"
+
+    def overrides(self) -> dict[str, int]:
+        return dict(zip(CELL_KEYS, (self.units, self.past, self.seed, self.trials), strict=True))
+
+    def config(self, base: TrainConfig) -> TrainConfig:
+        return base.replace(**self.overrides())
+
+
+def plan_cells(
+    units: Iterable[int], pasts: Iterable[int], seeds: Iterable[int], trials: int
+) -> list[Cell]:
+    """Every (N, p, seed) combination, deduplicated and sorted; validates the axes."""
+    units, pasts, seeds = sorted(set(units)), sorted(set(pasts)), sorted(set(seeds))
+    for name, values, minimum in (("units", units, 1), ("past", pasts, 0), ("seeds", seeds, 0)):
+        if not values:
+            raise ConfigError(expected(f"sweep {name}", "at least one value", values))
+        if any(isinstance(v, bool) or not isinstance(v, int) or v < minimum for v in values):
+            raise ConfigError(expected(f"sweep {name}", f"integers >= {minimum}", values))
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ConfigError(expected("sweep trials", "an integer >= 1", trials))
+    return [Cell(n, p, s, trials) for n in units for p in pasts for s in seeds]
+
+
+def base_mapping(config: TrainConfig) -> dict[str, Any]:
+    """The config as a mapping without the per-cell keys (what the cells share)."""
+    data = config.to_dict()
+    for key in CELL_KEYS:
+        section, name = key.split(".")
+        data[section].pop(name, None)
+    return data
+
+
+def base_config(data: dict[str, Any]) -> TrainConfig:
+    return from_mapping(TrainConfig, data)
+
+
+def base_digest(config: TrainConfig) -> str:
+    import hashlib
+
+    payload = json.dumps(base_mapping(config), sort_keys=True).encode()
+    return hashlib.sha256(payload).hexdigest()[:16]
+
+
+# -- metrics ----------------------------------------------------------------------
+def learning_window(trials: int) -> int:
+    """The rolling window of the trial-to-X% columns: ``min(1000, trials // 5)``, at least 1."""
+    return max(1, min(MAX_WINDOW, trials // 5))
+
+
+def first_reaching(successes: Sequence[bool] | np.ndarray, window: int, level: float) -> int | None:
+    """First trial count ``t`` (1-based) at which the success rate of trials ``t-window+1..t``
+    reaches ``level``; ``None`` if it never does (or there are fewer than ``window`` trials)."""
+    wins = np.asarray(successes, dtype=np.int64)
+    if window < 1 or len(wins) < window:
+        return None
+    cumulative = np.concatenate([[0], np.cumsum(wins)])
+    counts = cumulative[window:] - cumulative[:-window]
+    hits = np.nonzero(counts >= math.ceil(level * window - 1e-9))[0]
+    return int(hits[0]) + window if hits.size else None
+
+
+def history_metrics(outcome: Sequence[int], steps: Sequence[int]) -> dict[str, Any]:
+    """The learning columns of a cell row from a trial history."""
+    trials = len(outcome)
+    if trials == 0:
+        raise ConfigError(expected("history", "at least one trial", trials))
+    wins = np.asarray(outcome) == SUCCESS
+    tail = max(1, trials // 10)
+    tail_wins = wins[-tail:]
+    tail_steps = np.asarray(steps)[-tail:][tail_wins]
+    window = learning_window(trials)
+    return {
+        "window": window,
+        "success_rate_last10": float(tail_wins.mean()),
+        "trial_to_50": first_reaching(wins, window, 0.5),
+        "trial_to_90": first_reaching(wins, window, 0.9),
+        "mean_steps_success_last10": float(tail_steps.mean()) if tail_steps.size else None,
+    }
+
+
+def success_curve(outcome: Sequence[int], points: int = CURVE_POINTS) -> dict[str, Any]:
+    """Success fraction per block of ``ceil(trials / points)`` trials (for learning curves)."""
+    wins = np.asarray(outcome) == SUCCESS
+    block = max(1, math.ceil(len(wins) / points))
+    rates = [float(wins[i : i + block].mean()) for i in range(0, len(wins), block)]
+    return {"block": block, "success": [round(r, 4) for r in rates]}
+
+
+# -- one cell ---------------------------------------------------------------------
+def _ensure_primitives(config: TrainConfig, cache_dir: str | None, payload: bytes) -> None:
+    """Write a shipped cache file where this machine's cache would be, if it has none."""
+    from snake_bullet.primitives import PrimitiveCache
+
+    cache = PrimitiveCache(
+        config.robot.unit_spec(),
+        config.robot.units,
+        config.physics,
+        cache_dir,
+        notify=lambda m: None,
+    )
+    if not cache.path.exists():
+        atomic_write_bytes(cache.path, payload)
+
+
+def run_cell(
+    base: dict[str, Any],
+    cell: Cell,
+    cache_dir: str | None = None,
+    primitives: bytes | None = None,
+) -> dict[str, Any]:
+    """Train one cell and return its record (``row`` for results.csv plus details).
+
+    ``base`` is :func:`base_mapping` of the sweep config (a plain mapping, so the
+    call pickles cheaply to worker processes and Ray tasks).
+    """
+    from training.trainer import Trainer
+
+    start = time.perf_counter()
+    config = cell.config(base_config(base))
+    if primitives is not None and config.backend == "cached":
+        _ensure_primitives(config, cache_dir, primitives)
+    with Trainer(config, cache_dir=cache_dir) as trainer:
+        trainer.learn()
+        greedy = trainer.greedy_rollout()
+        history = trainer.history
+        states_visited = trainer.qtable.visited_states()
+        n_states = trainer.qtable.n_states
+        misses = getattr(getattr(trainer.backend, "cache", None), "misses", 0)
+    wall = time.perf_counter() - start
+    row: dict[str, Any] = {
+        "units": cell.units,
+        "past": cell.past,
+        "seed": cell.seed,
+        "trials": cell.trials,
+        **history_metrics(history.outcome, history.steps),
+        "greedy_steps": greedy["steps"] if greedy["outcome"] == OUTCOMES[SUCCESS] else "fails",
+        "greedy_outcome": greedy["outcome"],
+        "states_visited": states_visited,
+        "n_states": n_states,
+        "cache_misses": misses,
+        "wall_s": round(wall, 3),
+    }
+    outcomes = np.bincount(np.asarray(history.outcome, dtype=np.int64), minlength=len(OUTCOMES))
+    return {
+        "cell": asdict(cell),
+        "row": row,
+        "outcome_counts": dict(zip(OUTCOMES, outcomes.tolist(), strict=True)),
+        "curve": success_curve(history.outcome),
+        "greedy": {
+            "outcome": greedy["outcome"],
+            "steps": greedy["steps"],
+            "final_distance": greedy["final_distance"],
+            "actions": (
+                "".join("-+"[a] for a in greedy["actions"])
+                if len(config.task.actions_deg) == 2
+                else greedy["actions"]
+            ),
+        },
+    }
+
+
+# -- results files ----------------------------------------------------------------
+def _csv_value(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def results_csv(rows: Iterable[dict[str, Any]]) -> str:
+    """``results.csv`` text: one row per cell, sorted by (units, past, seed, trials)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(COLUMNS)
+    key = lambda r: (r["units"], r["past"], r["seed"], r["trials"])  # noqa: E731
+    for row in sorted(rows, key=key):
+        writer.writerow([_csv_value(row.get(c)) for c in COLUMNS])
+    return buffer.getvalue()
+
+
+def _parse(value: str) -> Any:
+    if value == "":
+        return None
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value
+
+
+def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Rows of a ``results.csv`` with numbers parsed (empty → ``None``)."""
+    source = Path(path)
+    if not source.is_file():
+        raise RunDirError(f"{source}: no results.csv (run the sweep first)")
+    with source.open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        missing = [c for c in COLUMNS if c not in (reader.fieldnames or ())]
+        if missing:
+            raise CorruptFileError(expected(f"{source} columns", ", ".join(COLUMNS), missing))
+        return [{k: _parse(v) for k, v in row.items()} for row in reader]
+
+
+def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One line per (N, p): seed count, success mean/min/max, trial-to-90 and greedy steps."""
+    groups: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["units"], row["past"]), []).append(row)
+    out = []
+    for (units, past), cells in sorted(groups.items()):
+        rates = [c["success_rate_last10"] for c in cells]
+        t90 = [c["trial_to_90"] for c in cells if c["trial_to_90"] is not None]
+        greedy = [c["greedy_steps"] for c in cells if isinstance(c["greedy_steps"], int)]
+        out.append(
+            {
+                "units": units,
+                "past": past,
+                "seeds": len(cells),
+                "trials": sorted({c["trials"] for c in cells}),
+                "success_mean": float(np.mean(rates)),
+                "success_min": float(np.min(rates)),
+                "success_max": float(np.max(rates)),
+                "reached_90": len(t90),
+                "trial_to_90_mean": float(np.mean(t90)) if t90 else None,
+                "greedy_success": len(greedy),
+                "greedy_steps_mean": float(np.mean(greedy)) if greedy else None,
+                "greedy_steps_min": min(greedy) if greedy else None,
+                "wall_s_mean": float(np.mean([c["wall_s"] for c in cells])),
+            }
+        )
+    return out
+
+
+def summary_markdown(rows: Iterable[dict[str, Any]]) -> str:
+    """The :func:`summarize` table as markdown (the ``p = N-1`` rows are marked ``*``)."""
+    lines = [
+        "| N | p | seeds | success last 10% mean [min, max] | reached 90% | trial to 90% "
+        "(mean) | greedy reaches goal | greedy steps mean (min) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summarize(rows):
+        mark = "*" if s["past"] == s["units"] - 1 else ""
+        t90 = "–" if s["trial_to_90_mean"] is None else f"{s['trial_to_90_mean']:.0f}"
+        steps = (
+            "–"
+            if s["greedy_steps_mean"] is None
+            else f"{s['greedy_steps_mean']:.0f} ({s['greedy_steps_min']})"
+        )
+        lines.append(
+            f"| {s['units']} | {s['past']}{mark} | {s['seeds']} | {s['success_mean']:.1%} "
+            f"[{s['success_min']:.1%}, {s['success_max']:.1%}] | {s['reached_90']}/{s['seeds']} "
+            f"| {t90} | {s['greedy_success']}/{s['seeds']} | {steps} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+# -- the sweep --------------------------------------------------------------------
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+class Sweep:
+    """A sweep directory and the cells to run in it."""
+
+    def __init__(
+        self,
+        out_dir: str | os.PathLike[str],
+        config: TrainConfig,
+        cells: Sequence[Cell],
+        cache_dir: str | None = None,
+        jobs: int | None = None,
+        executor: str = "local",
+        address: str | None = None,
+        progress: bool = True,
+        notify: Callable[[str], None] = _stderr,
+    ) -> None:
+        if executor not in EXECUTORS:
+            raise ConfigError(expected("executor", f"one of {EXECUTORS}", executor))
+        if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+            raise ConfigError(expected("jobs", "an integer >= 1", jobs))
+        if not cells:
+            raise ConfigError(expected("sweep cells", "at least one", list(cells)))
+        for cell in cells:
+            cell.config(config)  # validates every cell before anything runs
+        self.out = Path(out_dir)
+        self.config, self.cells = config, list(cells)
+        self.base = base_mapping(config)
+        self.digest = base_digest(config)
+        self.cache_dir = cache_dir
+        self.jobs = jobs or os.cpu_count() or 1
+        self.executor, self.address = executor, address
+        self.progress, self.notify = progress, notify
+        self.cells_dir = self.out / "cells"
+        self.timings: dict[str, float] = {}
+
+    # -- directory ------------------------------------------------------------------
+    @property
+    def manifest_path(self) -> Path:
+        return self.out / "sweep.json"
+
+    @property
+    def results_path(self) -> Path:
+        return self.out / "results.csv"
+
+    def cell_path(self, cell: Cell) -> Path:
+        return self.cells_dir / f"{cell.name}.json"
+
+    def _claim_directory(self) -> None:
+        """Write the manifest, or refuse a directory made with a different base config."""
+        if self.manifest_path.exists():
+            try:
+                manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+                old = base_config(manifest["base_config"])
+            except (ValueError, KeyError, ConfigError) as exc:
+                raise RunDirError(
+                    f"{self.manifest_path}: unreadable sweep manifest ({exc})"
+                ) from None
+            if manifest.get("base_digest") != self.digest:
+                keys = diff_configs(old, base_config(self.base))
+                raise RunDirError(
+                    f"{self.out} holds a sweep with a different config (differs in "
+                    f"{', '.join(keys) or 'format'}); use another --out or the same --config"
+                )
+            return
+        manifest = {
+            "format": FORMAT,
+            "version": VERSION,
+            "base_digest": self.digest,
+            "cell_keys": list(CELL_KEYS),
+            "base_config": self.base,
+        }
+        atomic_write_text(self.manifest_path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+
+    def load_records(self) -> dict[str, dict[str, Any]]:
+        """Every readable finished cell in the directory, by cell name."""
+        records: dict[str, dict[str, Any]] = {}
+        if not self.cells_dir.is_dir():
+            return records
+        for path in sorted(self.cells_dir.glob("*.json")):
+            try:
+                record = json.loads(path.read_text(encoding="utf-8"))
+                if record.get("format") != FORMAT or record.get("base_digest") != self.digest:
+                    raise ValueError("not a cell of this sweep")
+                cell = Cell(**record["cell"])
+                if path.name != f"{cell.name}.json" or not all(c in record["row"] for c in COLUMNS):
+                    raise ValueError("inconsistent cell record")
+            except (ValueError, KeyError, TypeError) as exc:
+                self.notify(f"sweep: ignoring {path} ({exc}); the cell will run again")
+                continue
+            records[cell.name] = record
+        return records
+
+    def pending(self) -> list[Cell]:
+        done = self.load_records()
+        return [c for c in self.cells if c.name not in done]
+
+    def _write_results(self, records: dict[str, dict[str, Any]]) -> None:
+        atomic_write_text(self.results_path, results_csv(r["row"] for r in records.values()))
+
+    def _record(self, records: dict[str, dict[str, Any]], record: dict[str, Any]) -> None:
+        cell = Cell(**record["cell"])
+        record = {"format": FORMAT, "version": VERSION, "base_digest": self.digest, **record}
+        atomic_write_text(self.cell_path(cell), json.dumps(record, indent=1) + "\n")
+        records[cell.name] = record
+        self._write_results(records)
+
+    # -- pre-fill -------------------------------------------------------------------
+    def prefill(self, cells: Sequence[Cell]) -> dict[int, int]:
+        """Fill each N's cache once with every reachable pair; returns simulated counts."""
+        units = sorted({c.units for c in cells})
+        return prefill(self.config, units, self.cache_dir, self.jobs, self.progress, self.notify)
+
+    # -- running --------------------------------------------------------------------
+    def run(self) -> list[dict[str, Any]]:
+        """Run every pending cell; returns the rows of all cells of this plan."""
+        from tqdm import tqdm
+
+        self._claim_directory()
+        records = self.load_records()
+        todo = [c for c in self.cells if c.name not in records]
+        if records:
+            self._write_results(records)
+        t0 = time.perf_counter()
+        self.prefill(todo)
+        self.timings["prefill_s"] = time.perf_counter() - t0
+        failures: list[str] = []
+        t0 = time.perf_counter()
+        with tqdm(
+            total=len(self.cells),
+            initial=len(self.cells) - len(todo),
+            desc="cells",
+            unit="cell",
+            file=sys.stderr,
+            disable=not self.progress or None,
+        ) as bar:
+
+            def done(
+                record: dict[str, Any] | None, cell: Cell, error: BaseException | None
+            ) -> None:
+                if error is not None:
+                    failures.append(f"{cell.name}: {type(error).__name__}: {error}")
+                    self.notify(f"sweep: cell {cell.name} failed: {error}")
+                elif record is not None:
+                    self._record(records, record)
+                bar.update(1)
+
+            if todo:
+                runner = self._run_ray if self.executor == "ray" else self._run_local
+                runner(todo, done)
+        self.timings["cells_s"] = time.perf_counter() - t0
+        if failures:
+            raise RunDirError(
+                f"{len(failures)} of {len(todo)} cells failed (finished cells are kept; rerun "
+                f"to retry): {failures[0]}"
+            )
+        names = {c.name for c in self.cells}
+        return [r["row"] for name, r in sorted(records.items()) if name in names]
+
+    def _run_local(self, todo: list[Cell], done: Callable[..., None]) -> None:
+        if self.jobs == 1:
+            for cell in todo:
+                done(run_cell(self.base, cell, self.cache_dir), cell, None)
+            return
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        context = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(todo)), mp_context=context)
+        try:
+            futures = {pool.submit(run_cell, self.base, c, self.cache_dir): c for c in todo}
+            for future in as_completed(futures):
+                error = future.exception()
+                done(None if error else future.result(), futures[future], error)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def _run_ray(self, todo: list[Cell], done: Callable[..., None]) -> None:
+        ray = import_ray()
+        started = False
+        if not ray.is_initialized():
+            if self.address:
+                ray.init(address=self.address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=self.jobs, log_to_driver=False)
+            started = True
+        try:
+            shipped = {}
+            for units in sorted({c.units for c in todo}):
+                payload = self._cache_bytes(units)
+                shipped[units] = ray.put(payload) if payload is not None else None
+            task = ray.remote(num_cpus=1)(run_cell)
+            refs = {task.remote(self.base, c, self.cache_dir, shipped[c.units]): c for c in todo}
+            waiting = list(refs)
+            while waiting:
+                ready, waiting = ray.wait(waiting, num_returns=1)
+                cell = refs[ready[0]]
+                try:
+                    record = ray.get(ready[0])
+                except Exception as exc:  # a task error arrives wrapped; report and go on
+                    done(None, cell, exc)
+                else:
+                    done(record, cell, None)
+        finally:
+            if started:
+                ray.shutdown()
+
+    def _cache_bytes(self, units: int) -> bytes | None:
+        if self.config.backend != "cached":
+            return None
+        from snake_bullet.primitives import PrimitiveCache
+
+        config = self.config.replace(**{"robot.units": units})
+        cache = PrimitiveCache(
+            config.robot.unit_spec(), units, config.physics, self.cache_dir, notify=lambda m: None
+        )
+        return cache.path.read_bytes() if cache.path.exists() else None
+
+
+def prefill(
+    config: TrainConfig,
+    units: Iterable[int],
+    cache_dir: str | None = None,
+    jobs: int | None = None,
+    progress: bool = True,
+    notify: Callable[[str], None] = _stderr,
+) -> dict[int, int]:
+    """Simulate, in ``jobs`` processes, every reachable primitive of each N that the cache
+    lacks; returns how many were simulated per N.  A no-op for the ``full`` backend."""
+    from tqdm import tqdm
+
+    from snake_bullet.backends import reachable_pairs
+    from snake_bullet.primitives import PrimitiveCache, fill
+    from training.task import make_graph
+
+    if config.backend != "cached":
+        return {}
+    simulated: dict[int, int] = {}
+    for n in sorted(set(units)):
+        config_n = config.replace(**{"robot.units": n})
+        graph = make_graph(config_n)
+        try:
+            graph.expand_all(max_nodes=PREFILL_MAX_NODES)
+        except ConfigError:
+            notify(
+                f"prefill: N={n} has more than {PREFILL_MAX_NODES:,} reachable shapes; "
+                "not pre-filling, the cache fills lazily"
+            )
+            continue
+        pairs = reachable_pairs(graph)
+        cache = PrimitiveCache(config_n.robot.unit_spec(), n, config_n.physics, cache_dir)
+        todo = cache.missing(pairs)
+        try:
+            with tqdm(
+                total=len(todo),
+                desc=f"prefill N={n}",
+                unit="prim",
+                file=sys.stderr,
+                disable=not progress or not todo or None,
+            ) as bar:
+                simulated[n] = fill(
+                    cache, todo, jobs=jobs or os.cpu_count() or 1, progress=bar.update
+                )
+            cache.save()
+        finally:
+            cache.close()
+    return simulated
+
+
+def import_ray() -> Any:
+    """``ray``, or a one-line :class:`ConfigError` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError(
+            "--executor ray needs the optional dependency ray (pip install 'snake-bullet[ray]' "
+            "or pip install 'ray>=2.9')"
+        ) from None
+    return ray
