@@ -25,6 +25,7 @@ COMMANDS = (
     "evaluate",
     "cache",
     "sweep",
+    "baselines",
 )
 
 

@@ -1,0 +1,135 @@
+"""Baselines: each runs for a few trials on the real task; invariants of the whole-body
+learner and the designed gait; the CLI writes its table."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from snake_bullet.cli import main
+from snake_bullet.errors import ConfigError
+from training.baselines import (
+    COLUMNS,
+    DesignedGait,
+    GaitParams,
+    WholeBodyLearner,
+    baselines_markdown,
+    run_designed_gait,
+    run_proposed,
+    run_random,
+    run_whole_body,
+    whole_body_size_row,
+)
+from training.config import load_config
+from training.spaces import space_sizes
+from training.sweep import prefill
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> str:
+    directory = tmp_path_factory.mktemp("primitives")
+    prefill(load_config(**{"robot.units": 2}), [2], str(directory), jobs=1, progress=False)
+    return str(directory)
+
+
+def _config(units: int = 2, trials: int = 5, **extra: object):
+    return load_config(
+        **{"robot.units": units, "encoding.past": units - 1, "learning.trials": trials, **extra}
+    )
+
+
+def _check_row(row: dict, method: str, trials: int) -> None:
+    assert set(row) == set(COLUMNS)
+    assert row["method"] == method and row["units"] == 2 and row["trials"] == trials
+    assert 0.0 <= row["success_rate"] <= 1.0
+    assert row["wall_s"] >= 0
+
+
+def test_proposed_and_random_run_a_few_trials(cache: str) -> None:
+    _check_row(run_proposed(_config(), cache), "proposed", 5)
+    row = run_random(_config(), cache)
+    _check_row(row, "random", 5)
+    assert row["q_states"] == 0 and row["primitives_simulated"] == 0  # all pre-filled
+
+
+def test_designed_gait_runs(cache: str) -> None:
+    row, grid = run_designed_gait(_config(), cache, grid=[GaitParams(10, 0.0, 0)])
+    _check_row(row, "designed_gait", 1)
+    assert len(grid) == 1 and grid[0]["amplitude_deg"] == 10 and grid[0]["steps"] >= 1
+
+
+def test_whole_body_runs_and_is_deterministic(cache: str) -> None:
+    first = run_whole_body(_config(trials=4), cache)
+    _check_row(first, "whole_body", 4)
+    assert first["q_actions"] == 4 and first["q_states"] == 6 * 10 * 6**2
+    with WholeBodyLearner(_config(trials=4), cache) as a, WholeBodyLearner(_config(), cache) as b:
+        a.run_trials(4)
+        b.run_trials(4)
+        assert a.log.outcome == b.log.outcome and a.log.steps == b.log.steps
+        assert a.qtable.equals(b.qtable)
+
+
+def test_whole_body_state_and_limits(cache: str) -> None:
+    config = _config()
+    learner = WholeBodyLearner(config, cache)
+    try:
+        pose = config.task.start_pose
+        states = {learner.state(pose, (a, b)) for a in range(-25, 30, 5) for b in (-25, 25)}
+        assert len(states) == 5 * 2  # the 11 grid angles fill 5 of the 6 regions (6th: else)
+        assert max(states) < learner.n_states
+        # Every joint moves by ±5 each step: from (25, 0) the +5 action on joint 1 breaks the limit.
+        plus_first = learner.deltas.index((5, -5))
+        _, shape, reward, outcome = learner.step(pose, (25, 0), plus_first, 1)
+        assert shape == (25, 0) and reward == config.task.penalty_joint and outcome is not None
+    finally:
+        learner.cache.close()
+    with pytest.raises(ConfigError, match="whole-body units"):
+        WholeBodyLearner(_config(units=5), cache)
+
+
+def test_whole_body_size_matches_spaces() -> None:
+    row = whole_body_size_row(load_config())
+    sizes = space_sizes(9, 60, 6, 2)
+    assert (row["q_states"], row["q_actions"]) == (sizes["S_os"], sizes["S_oa"])
+    assert row["q_table_bytes"] == sizes["original_q_bytes"]
+    assert "not run" in baselines_markdown([row])
+
+
+def test_designed_gait_is_a_steered_triangle() -> None:
+    config = load_config()
+    gait = DesignedGait(config, GaitParams(amplitude_deg=15, steer_gain=0.0, max_offset_deg=10))
+    angles = []
+    for _ in range(24):
+        gait.act(0.0)
+        angles.append(gait.theta)
+    assert max(angles) == 15 and min(angles) == -15 and gait.period == 12
+    assert angles[:4] == [5, 10, 15, 10]
+    steer = DesignedGait(config, GaitParams(amplitude_deg=10, steer_gain=1.0, max_offset_deg=10))
+    peaks = []
+    for _ in range(40):
+        steer.act(-45.0)  # goal to the right: the centre moves to +10°
+        peaks.append(steer.theta)
+    assert steer.centre() == 10 and max(peaks[-8:]) == 20 and min(peaks[-8:]) == 0
+    assert all(abs(a) <= config.task.joint_limit_deg for a in peaks)
+
+
+def test_cli_baselines_writes_tables(tmp_path: Path, cache: str, capsys) -> None:
+    out = tmp_path / "bl"
+    args = ["baselines", "--units", "2", "--trials", "4", "--whole-body-units", "2"]
+    args += ["--whole-body-trials", "3", "--out", str(out), "--cache-dir", cache, "--jobs", "1"]
+    assert main(args) == 0
+    assert "| whole_body | 2 |" in capsys.readouterr().out
+    with (out / "baselines.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [r["method"] for r in rows] == [
+        "proposed",
+        "random",
+        "designed_gait",
+        "whole_body",
+        "proposed",
+    ]
+    assert (out / "baselines.md").read_text().startswith("| method |")
+    assert main(["baselines", "--whole-body-units", "5", "--out", str(out)]) == 2
+    assert "N <= 4" in capsys.readouterr().err
