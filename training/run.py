@@ -250,15 +250,22 @@ def train(
         if not resume:  # only now: a failed start (cache, physics) leaves nothing behind
             run.create(trainer)
 
+        every = config.learning.checkpoint_every
+        # Progress more often than checkpoints (every trial on the slow full backend); the
+        # chunk divides the checkpoint interval, so checkpoints stay at its multiples.
+        chunk = 1 if config.backend == "full" else math.gcd(every, 50)
+
         def on_chunk(t: Trainer, n: int) -> None:
-            run.save_checkpoint(t)
+            done = len(t.history)
+            if done % every == 0 or done == config.learning.trials:
+                run.save_checkpoint(t)
             if progress is not None:
-                progress(len(t.history), n, int(t.history.successes()[-50:].sum()))
+                progress(done, n, t.history.outcome[-50:].count(SUCCESS))
 
         trainer.stop_requested = False
         try:
             with _stop_on_sigint(trainer):
-                trainer.learn(on_chunk=on_chunk)
+                trainer.learn(on_chunk=on_chunk, chunk=chunk)
             if trainer.stop_requested:
                 run.save_checkpoint(trainer)
                 raise Interrupted(
