@@ -8,7 +8,7 @@ Reports, for N = 9, p = 8, 20,000 trials:
 It also checks that the full backend's first trials have the same outcomes as the
 cached run with the same seed.
 
-    python benchmarks/train_speed.py [--trials 20000] [--full-trials 30] [--jobs 2]
+    python benchmarks/train_speed.py [--trials 20000] [--full-trials 200] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from training.trainer import Trainer
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20000)
-    parser.add_argument("--full-trials", type=int, default=30)
+    parser.add_argument("--full-trials", type=int, default=200)
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--config", default="training/configs/paper.toml")
     args = parser.parse_args()
