@@ -54,8 +54,6 @@ def main() -> None:
     full_s = time.perf_counter() - start
     full_steps = sum(full.history.steps)
     full_rate = full_steps / full_s
-    same = full.history.outcome == cold.history.outcome[: args.full_trials]
-    same_steps = full.history.steps == cold.history.steps[: args.full_trials]
     extrapolated = steps / full_rate
 
     print(
@@ -75,13 +73,18 @@ def main() -> None:
         f"| full ({args.full_trials} trials, {full_steps} steps in {full_s:.1f} s) | "
         f"{extrapolated / 3600:.1f} h (extrapolated) | {full_rate:,.1f} | 1x |"
     )
-    cached_head = list(zip(cold.history.outcome, cold.history.steps, strict=False))
-    verdict = "identical" if same and same_steps else "DIFFERENT"
-    print(
-        f"full vs cached on the first {args.full_trials} trials: {verdict} outcomes and "
-        f"steps (full {list(zip(full.history.outcome, full.history.steps, strict=True))}, "
-        f"cached {cached_head[: args.full_trials]})"
+    pairs = list(zip(full.history.outcome, full.history.steps, strict=True))
+    cached_head = list(zip(cold.history.outcome, cold.history.steps, strict=False))[: len(pairs)]
+    mismatch = next(
+        (i for i, (a, b) in enumerate(zip(pairs, cached_head, strict=True)) if a != b), None
     )
+    verdict = (
+        "identical outcomes and step counts"
+        if mismatch is None
+        else f"first difference at trial {mismatch + 1}: full {pairs[mismatch]}, "
+        f"cached {cached_head[mismatch]}"
+    )
+    print(f"full vs cached on the first {len(pairs)} trials: {verdict}")
 
 
 if __name__ == "__main__":
