@@ -2,7 +2,8 @@
 
 Every figure is drawn from the ``results.csv`` rows (plus, for learning curves,
 the cell records) and written through :func:`snake_bullet.io.atomic_write_bytes`
-as a small PNG.  ``python -m training.plots_sweep DIR [FIGDIR]`` redraws them.
+as a small PNG.  ``python -m training.plots_sweep DIR [--figures D] [--prefix P]``
+redraws them.
 """
 
 from __future__ import annotations
@@ -120,11 +121,21 @@ def _spread_plot(
                 means.append(np.mean(values))
                 lows.append(np.min(values))
                 highs.append(np.max(values))
+                if count_missing and len(values) < len(cells[(n, p)]):
+                    ax.annotate(
+                        f"{len(values)}/{len(cells[(n, p)])}",
+                        (p, highs[-1]),
+                        textcoords="offset points",
+                        xytext=(0, 4),
+                        ha="center",
+                        fontsize=6,
+                        color=colors[n],
+                    )
             ax.scatter([p] * len(values), values, s=6, color=colors[n], alpha=0.5, linewidths=0)
         if xs:
             ax.plot(xs, means, "-o", ms=3, color=colors[n], label=f"N={n}")
             ax.fill_between(xs, lows, highs, color=colors[n], alpha=0.15, lw=0)
-        ax.axvline(n - 1, color=colors[n], ls=":", lw=1)
+            ax.axvline(n - 1, color=colors[n], ls=":", lw=1)
 
 
 def success_vs_past(rows: Sequence[dict[str, Any]], path: Path) -> Path:
@@ -236,6 +247,18 @@ def plot_sweep(
     return written
 
 
-if __name__ == "__main__":  # pragma: no cover
-    for figure in plot_sweep(sys.argv[1], figures=sys.argv[2] if len(sys.argv) > 2 else None):
+def main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Redraw the figures of a sweep directory.")
+    parser.add_argument("out", help="sweep directory (with results.csv and cells/)")
+    parser.add_argument("--figures", help="figure directory (default OUT/figures)")
+    parser.add_argument("--prefix", default="sweep_", help="file name prefix (default sweep_)")
+    args = parser.parse_args(argv)
+    for figure in plot_sweep(args.out, figures=args.figures, prefix=args.prefix):
         print(figure)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

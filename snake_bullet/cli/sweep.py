@@ -44,6 +44,9 @@ def add_parser(subparsers: Any) -> None:
         help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
     )
     parser.add_argument("--figures", help="figure directory (default OUT/figures)")
+    parser.add_argument(
+        "--figure-prefix", default="sweep_", help="figure file name prefix (default sweep_)"
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.set_defaults(func=_run)
 
@@ -85,6 +88,8 @@ def _run(args: argparse.Namespace) -> int:
         from training.plots_sweep import plot_sweep
         from training.sweep import read_results
 
-        figures = plot_sweep(args.out, read_results(sweep.results_path), args.figures)
+        figures = plot_sweep(
+            args.out, read_results(sweep.results_path), args.figures, args.figure_prefix
+        )
         print("figures: " + ", ".join(str(f) for f in figures))
     return 0
