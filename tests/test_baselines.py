@@ -4,6 +4,7 @@ learner and the designed gait; the CLI writes its table."""
 from __future__ import annotations
 
 import csv
+from itertools import permutations
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,7 @@ from training.baselines import (
     GaitParams,
     WholeBodyLearner,
     baselines_markdown,
+    periodic_gait_speeds,
     run_designed_gait,
     run_proposed,
     run_random,
@@ -133,3 +135,11 @@ def test_cli_baselines_writes_tables(tmp_path: Path, cache: str, capsys) -> None
     assert (out / "baselines.md").read_text().startswith("| method |")
     assert main(["baselines", "--whole-body-units", "5", "--out", str(out)]) == 2
     assert "N <= 4" in capsys.readouterr().err
+
+
+def test_periodic_gait_speeds_are_sorted_balanced_patterns(cache: str) -> None:
+    best = periodic_gait_speeds(_config(), max_period=4, steps=8, cache_dir=cache, top=10)
+    balanced = {"-+", "+-"} | {"".join(p) for p in permutations("--++")}
+    assert len(best) == 8 and {b["pattern"] for b in best} == balanced
+    speeds = [b["speed_m_per_step"] for b in best]
+    assert speeds == sorted(speeds, reverse=True) and all(v >= 0 for v in speeds)

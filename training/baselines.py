@@ -328,6 +328,59 @@ def run_designed_gait(
     return row, grid_rows
 
 
+def periodic_gait_speeds(
+    config: TrainConfig,
+    max_period: int = 12,
+    steps: int = 120,
+    cache_dir: str | None = None,
+    top: int = 3,
+) -> list[dict[str, Any]]:
+    """The fastest zero-mean periodic head-action patterns (period <= ``max_period``).
+
+    Each pattern (a string of ``+``/``-`` with as many of each) is repeated from the
+    straight start for ``steps`` steps, propagated as usual and ignoring the goal;
+    the speed is the head displacement over the second half divided by its steps.
+    It bounds what any head-only policy can do at this N: a body that cannot
+    move fast enough under *every* such pattern cannot reach a distant goal.
+    """
+    graph = make_graph(config)
+    backend = _cache_backend(config, cache_dir, graph)
+    n_actions = len(config.task.actions_deg)
+    if n_actions != 2:
+        raise ConfigError(expected("task.actions_deg for +/- patterns", "two actions", n_actions))
+    results = []
+    try:
+        for length in range(2, max_period + 1, 2):
+            for pattern in itertools.product((0, 1), repeat=length):
+                if 2 * sum(pattern) != length:
+                    continue
+                node, x, y, yaw, half = graph.root, 0.0, 0.0, 0.0, (0.0, 0.0)
+                for k in range(steps):
+                    a = pattern[k % length]
+                    succ = graph.successors(node)[a]
+                    if succ < 0:
+                        break
+                    dx, dy, dyaw = backend.transition(node, a)
+                    c, sn = math.cos(yaw), math.sin(yaw)
+                    x, y, yaw = x + c * dx - sn * dy, y + sn * dx + c * dy, yaw + dyaw
+                    node = succ
+                    if k == steps // 2 - 1:
+                        half = (x, y)
+                else:
+                    speed = math.hypot(x - half[0], y - half[1]) / (steps - steps // 2)
+                    results.append(
+                        {
+                            "pattern": "".join("-+"[a] for a in pattern),
+                            "speed_m_per_step": speed,
+                            "turn_deg": math.degrees(yaw),
+                        }
+                    )
+    finally:
+        backend.close()
+    results.sort(key=lambda r: -r["speed_m_per_step"])
+    return results[:top]
+
+
 # -- whole-body Q-learning --------------------------------------------------------
 class WholeBodyLearner:
     """Eqs. (8)–(9): state = every joint's angle region + head position; A^N joint actions."""
