@@ -201,7 +201,7 @@ def learning_curves(
     if not curves:
         return None
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    cmap = plt.get_cmap("coolwarm")
+    cmap = plt.get_cmap("viridis")
     pasts = sorted(curves)
     for i, p in enumerate(pasts):
         length = min(len(c) for c in curves[p])
@@ -212,7 +212,7 @@ def learning_curves(
             mean * 100,
             style,
             lw=2 if p == n - 1 else 1,
-            color=cmap(i / max(1, len(pasts) - 1)),
+            color="black" if p == n - 1 else cmap(0.92 * i / max(1, len(pasts) - 1)),
             label=f"p={p}" + (" (N−1)" if p == n - 1 else ""),
         )
     ax.set_xlabel("trial")
@@ -241,9 +241,12 @@ def plot_sweep(
         success_vs_past(rows, target / f"{prefix}success_vs_p.png"),
         speed_and_gait(rows, target / f"{prefix}speed_gait_vs_p.png"),
     ]
-    curves = learning_curves(out, rows, target / f"{prefix}curves.png")
-    if curves is not None:
-        written.append(curves)
+    # Learning curves for every N that learns at all (else the largest N), one file each.
+    units = sorted({r["units"] for r in rows if (r["success_rate_last10"] or 0) > 0})
+    for n in units or [max(r["units"] for r in rows)]:
+        curves = learning_curves(out, rows, target / f"{prefix}curves_N{n}.png", units=n)
+        if curves is not None:
+            written.append(curves)
     return written
 
 
