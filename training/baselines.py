@@ -583,7 +583,7 @@ def _fmt(value: Any, column: str) -> str:
     if value is None:
         return "–"
     if column.startswith("success_rate"):
-        return f"{value:.1%}"
+        return f"{value:.2%}" if 0 < value < 0.01 else f"{value:.1%}"
     if column == "q_table_bytes":
         from training.spaces import format_bytes
 
