@@ -238,7 +238,8 @@ class DesignedGait:
         self.reset()
 
     def reset(self) -> None:
-        self.theta, self.direction_up, self.seen = 0, True, []
+        self.theta, self.direction_up = 0, True
+        self.seen: list[float] = []
 
     def centre(self) -> int:
         window = self.seen[-self.period :]
@@ -348,7 +349,7 @@ def periodic_gait_speeds(
     n_actions = len(config.task.actions_deg)
     if n_actions != 2:
         raise ConfigError(expected("task.actions_deg for +/- patterns", "two actions", n_actions))
-    results = []
+    results: list[dict[str, Any]] = []
     try:
         for length in range(2, max_period + 1, 2):
             for pattern in itertools.product((0, 1), repeat=length):
