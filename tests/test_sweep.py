@@ -84,6 +84,23 @@ def test_resume_runs_only_missing_cells(tiny, monkeypatch) -> None:
     assert len(read_results(out / "results.csv")) == 2
 
 
+def test_a_failing_cell_keeps_the_others_and_is_reported(tmp_path: Path, monkeypatch) -> None:
+    real = sweep_module.run_cell
+
+    def failing(base, cell, *args, **kwargs):
+        if cell.past == 0:
+            raise ConfigError("boom")
+        return real(base, cell, *args, **kwargs)
+
+    monkeypatch.setattr(sweep_module, "run_cell", failing)
+    out = tmp_path / "failing"
+    with pytest.raises(RunDirError, match=r"1 of 2 cells failed .*N2-p0-s0-t30: ConfigError: boom"):
+        _sweep(out, tmp_path / "cache").run()
+    assert sorted(p.name for p in (out / "cells").glob("*.json")) == ["N2-p1-s0-t30.json"]
+    monkeypatch.setattr(sweep_module, "run_cell", real)
+    assert len(_sweep(out, tmp_path / "cache").run()) == 2  # the rerun retries only the failure
+
+
 def test_results_csv_columns_and_values(tiny) -> None:
     out, _, _ = tiny
     with (out / "results.csv").open(newline="") as handle:

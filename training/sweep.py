@@ -242,6 +242,24 @@ def run_cell(
     }
 
 
+def _quiet_worker() -> None:
+    """Pool workers leave Ctrl-C to the parent, which terminates them (no worker tracebacks)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_cell_caught(
+    task: tuple[dict[str, Any], Cell, str | None],
+) -> tuple[Cell, dict[str, Any] | None, Exception | None]:
+    """:func:`run_cell` for a pool worker: an error comes back instead of ending the sweep."""
+    base, cell, cache_dir = task
+    try:
+        return cell, run_cell(base, cell, cache_dir), None
+    except Exception as exc:
+        return cell, None, exc
+
+
 # -- results files ----------------------------------------------------------------
 def _csv_value(value: Any) -> str:
     if value is None:
@@ -504,20 +522,18 @@ class Sweep:
     def _run_local(self, todo: list[Cell], done: Callable[..., None]) -> None:
         if self.jobs == 1:
             for cell in todo:
-                done(run_cell(self.base, cell, self.cache_dir), cell, None)
+                _, record, error = _run_cell_caught((self.base, cell, self.cache_dir))
+                done(record, cell, error)
             return
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(todo)), mp_context=context)
-        try:
-            futures = {pool.submit(run_cell, self.base, c, self.cache_dir): c for c in todo}
-            for future in as_completed(futures):
-                error = future.exception()
-                done(None if error else future.result(), futures[future], error)
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        tasks = [(self.base, cell, self.cache_dir) for cell in todo]
+        # Leaving the block terminates the workers at once, so an interrupted sweep
+        # stops now instead of finishing (and then discarding) the running cells.
+        with context.Pool(min(self.jobs, len(todo)), initializer=_quiet_worker) as pool:
+            for cell, record, error in pool.imap_unordered(_run_cell_caught, tasks):
+                done(record, cell, error)
 
     def _run_ray(self, todo: list[Cell], done: Callable[..., None]) -> None:
         ray = import_ray()
