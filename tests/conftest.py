@@ -1,13 +1,27 @@
-"""Shared fixtures: the default unit, and broken copies of its URDF for error tests."""
+"""Shared fixtures: the default unit, broken copies of its URDF, and an isolated cache."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 
 from snake_bullet.unit import UnitSpec, default_unit_path
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _isolated_primitive_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """No test may read or write the user's primitive cache (~/.cache/snake-bullet):
+    anything that falls back to the default location gets a session temp dir instead."""
+    previous = os.environ.get("SNAKE_BULLET_CACHE")
+    os.environ["SNAKE_BULLET_CACHE"] = str(tmp_path_factory.mktemp("default-cache"))
+    yield
+    if previous is None:
+        os.environ.pop("SNAKE_BULLET_CACHE", None)
+    else:
+        os.environ["SNAKE_BULLET_CACHE"] = previous
 
 
 @pytest.fixture(scope="session")
