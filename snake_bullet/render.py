@@ -17,18 +17,17 @@ each link's body trails along −x of its frame.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from snake_bullet.client import ClientOwner, quiet_stdout
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.io import atomic_write_bytes
 from snake_bullet.poses import Pose
@@ -153,21 +152,15 @@ def goal_points(goal: Point | None, radius: float) -> list[Point]:
 
 
 # -- the render scene -------------------------------------------------------------------
-@contextlib.contextmanager
-def _quiet_stdout() -> Any:
-    from snake_bullet.world import _quiet_stdout as quiet
-
-    with quiet():
-        yield
-
-
-class SceneRenderer:
+class SceneRenderer(ClientOwner):
     """One never-stepped PyBullet client: ground, snake, goal disc and head trail.
 
     ``area`` bounds the grid lines (every ``grid`` metres); ``pixel`` is the
     expected metres per pixel, which keeps lines and trail markers at least about
     a pixel wide in a wide view (see :meth:`Camera.pixel_size`).
     """
+
+    _kind = "SceneRenderer"
 
     def __init__(
         self,
@@ -183,8 +176,8 @@ class SceneRenderer:
         pixel: float = 0.02,
     ) -> None:
         import pybullet
-        from pybullet_utils.bullet_client import BulletClient
 
+        from snake_bullet.client import connect_direct
         from snake_bullet.generator import urdf_text, validate_units
 
         for name, value in (("width", width), ("height", height)):
@@ -194,9 +187,7 @@ class SceneRenderer:
         self.spec, self.width, self.height = spec, width, height
         self.goal, self.goal_radius = goal, goal_radius
         self._pb = pybullet
-        self._client: Any = None
-        with _quiet_stdout():
-            self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        self._client = connect_direct()
         self._pixel = pixel
         try:
             self._build(urdf_text(spec, self.units), area, grid)
@@ -271,7 +262,7 @@ class SceneRenderer:
         with tempfile.TemporaryDirectory(prefix="snake_bullet_render_") as tmp:
             path = Path(tmp) / f"snake_{self.units}.urdf"
             path.write_text(urdf, encoding="utf-8")
-            with _quiet_stdout():
+            with quiet_stdout():
                 self.body = client.loadURDF(str(path), [0.0, 0.0, self.spec.radius])
         self._joints = list(range(client.getNumJoints(self.body)))
 
@@ -344,25 +335,6 @@ class SceneRenderer:
 
     def segments(self, head_pose: Sequence[float], angles_deg: Sequence[float]) -> list[Segment]:
         return body_segments(head_pose, angles_deg, self.spec.link_length)
-
-    # -- lifecycle ----------------------------------------------------------------------
-    def close(self) -> None:
-        """Disconnect the render client; idempotent."""
-        client, self._client = self._client, None
-        if client is not None:
-            with contextlib.suppress(self._pb.error):
-                client.disconnect()
-
-    def __enter__(self) -> SceneRenderer:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 # -- trajectories -> frames -> GIF ------------------------------------------------------

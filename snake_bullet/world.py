@@ -11,17 +11,14 @@ the head along ``yaw + π``.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from types import TracebackType
 
 import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
+from snake_bullet.client import ClientOwner, connect_direct, quiet_stdout
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.friction import make_friction
 from snake_bullet.generator import urdf_text, validate_units
@@ -32,31 +29,12 @@ from snake_bullet.unit import UnitSpec
 Pose = tuple[float, float, float]
 
 
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Silence Bullet's C-level warnings, which would corrupt ``--json`` output on stdout."""
-    try:
-        fd = os.dup(1)
-    except OSError:  # pragma: no cover - no stdout at all
-        yield
-        return
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
-            try:
-                yield
-            finally:
-                os.dup2(fd, 1)
-    finally:
-        os.close(fd)
-
-
 def _yaw_of(quaternion: Sequence[float]) -> float:
     qx, qy, qz, qw = quaternion
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-class World:
+class World(ClientOwner):
     """A flat ground and one N-unit snake, advanced one control step at a time."""
 
     def __init__(
@@ -70,9 +48,7 @@ class World:
         self.units = validate_units(units)
         self.spec = spec if spec is not None else UnitSpec()
         self.physics = physics if physics is not None else PhysicsConfig()
-        self._client: BulletClient | None = None
-        with _quiet_stdout():  # connect() prints 'argv[0]=' on the C stdout
-            self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        self._client = connect_direct()
         try:
             self._build()
             self.reset(pose, shape_deg)
@@ -108,7 +84,7 @@ class World:
             numSolverIterations=p.solver_iterations, numSubSteps=0, deterministicOverlappingPairs=1
         )
         self.plane = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
-        with _quiet_stdout():
+        with quiet_stdout():
             self.body = client.loadURDF(str(self._urdf_path), [0.0, 0.0, self.spec.radius])
         self._joints = list(range(client.getNumJoints(self.body)))
         if len(self._joints) != self.units:
@@ -123,33 +99,13 @@ class World:
         self._step = client.stepSimulation
         self._motor = client.setJointMotorControlArray
 
-    @property
-    def client(self) -> BulletClient:
-        if self._client is None:
-            raise ConfigError("this World is closed")
-        return self._client
+    _kind = "World"
 
-    def close(self) -> None:
-        """Disconnect the physics client; idempotent."""
-        client, self._client = self._client, None
-        if client is not None:
-            with contextlib.suppress(pybullet.error):
-                client.disconnect()
+    def _release(self) -> None:
         tmp = getattr(self, "_tmp", None)
         if tmp is not None:
             tmp.cleanup()
             self._tmp = None
-
-    def __enter__(self) -> World:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # -- state ---------------------------------------------------------------------
     def reset(self, pose: Pose = (0.0, 0.0, 0.0), shape_deg: Sequence[float] | None = None) -> None:
