@@ -112,6 +112,18 @@ def _outcome_counts(log: TrialLog) -> str:
     return ", ".join(f"{name} {n}" for name, n in zip(OUTCOMES, counts.tolist(), strict=True) if n)
 
 
+def _table_columns(table: QTable, visited: int, misses: int, start: float) -> dict[str, Any]:
+    """The Q-table size and cost columns shared by the two learning baselines."""
+    return {
+        "q_states": table.n_states,
+        "q_actions": table.n_actions,
+        "q_table_bytes": table.n_states * table.n_actions * 8,
+        "states_visited": visited,
+        "primitives_simulated": misses,
+        "wall_s": round(time.perf_counter() - start, 2),
+    }
+
+
 def _goal_columns(config: TrainConfig, outcome: str, steps: int) -> dict[str, Any]:
     if outcome != OUTCOMES[SUCCESS]:
         return {"steps_to_goal": f"fails ({outcome})", "time_to_goal_s": None}
@@ -153,12 +165,7 @@ def run_proposed(config: TrainConfig, cache_dir: str | None = None) -> dict[str,
         config,
         **_learning_columns(log),
         **_goal_columns(config, greedy["outcome"], greedy["steps"]),
-        q_states=table.n_states,
-        q_actions=table.n_actions,
-        q_table_bytes=table.n_states * table.n_actions * 8,
-        states_visited=visited,
-        primitives_simulated=misses,
-        wall_s=round(time.perf_counter() - start, 2),
+        **_table_columns(table, visited, misses, start),
         note=f"p={config.encoding.past}; outcomes: {_outcome_counts(log)}",
     )
 
@@ -509,12 +516,7 @@ def run_whole_body(config: TrainConfig, cache_dir: str | None = None) -> dict[st
         config,
         **_learning_columns(log),
         **_goal_columns(config, greedy["outcome"], greedy["steps"]),
-        q_states=table.n_states,
-        q_actions=table.n_actions,
-        q_table_bytes=table.n_states * table.n_actions * 8,
-        states_visited=visited,
-        primitives_simulated=misses,
-        wall_s=round(time.perf_counter() - start, 2),
+        **_table_columns(table, visited, misses, start),
         note=(
             f"{sim_s:.0f} s simulating new (shape, target) pairs of up to {possible:,} "
             f"possible; outcomes: {_outcome_counts(log)}"
