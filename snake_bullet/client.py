@@ -1,4 +1,4 @@
-"""Owning one PyBullet client: a quiet DIRECT connection and a deterministic close.
+"""Owning one PyBullet client: a quiet import and connection, and a deterministic close.
 
 Every class that holds a client (the simulation ``World``, the ``SceneRenderer``)
 derives from :class:`ClientOwner`, so "many worlds in one process, each closed
@@ -13,30 +13,39 @@ from collections.abc import Iterator
 from types import TracebackType
 from typing import Any, Self
 
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
-
 from snake_bullet.errors import ConfigError
 
 
 @contextlib.contextmanager
-def quiet_stdout() -> Iterator[None]:
-    """Silence Bullet's C-level prints (``argv[0]=``, URDF warnings), which would corrupt
-    ``--json`` output on stdout."""
+def quiet_output(fd: int = 1) -> Iterator[None]:
+    """Silence C-level prints on ``fd``: Bullet's ``argv[0]=`` and URDF warnings on stdout
+    would corrupt ``--json`` output, and its build-time banner on stderr clutters every
+    worker process."""
     try:
-        fd = os.dup(1)
-    except OSError:  # pragma: no cover - no stdout at all
+        saved = os.dup(fd)
+    except OSError:  # pragma: no cover - no such stream at all
         yield
         return
     try:
         with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), fd)
             try:
                 yield
             finally:
-                os.dup2(fd, 1)
+                os.dup2(saved, fd)
     finally:
-        os.close(fd)
+        os.close(saved)
+
+
+def quiet_stdout() -> contextlib.AbstractContextManager[None]:
+    return quiet_output(1)
+
+
+# The package's one import of pybullet: the banner it prints on import is silenced here,
+# so the other modules take ``pybullet`` from this module.
+with quiet_output(2):
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
 
 
 def connect_direct() -> BulletClient:

@@ -17,8 +17,7 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-import pybullet
-
+from snake_bullet.client import pybullet
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.physics import PhysicsConfig
 

@@ -175,9 +175,7 @@ class SceneRenderer(ClientOwner):
         grid: float = 1.0,
         pixel: float = 0.02,
     ) -> None:
-        import pybullet
-
-        from snake_bullet.client import connect_direct
+        from snake_bullet.client import connect_direct, pybullet
         from snake_bullet.generator import urdf_text, validate_units
 
         for name, value in (("width", width), ("height", height)):

@@ -16,9 +16,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-import pybullet
-
-from snake_bullet.client import ClientOwner, connect_direct, quiet_stdout
+from snake_bullet.client import ClientOwner, connect_direct, pybullet, quiet_stdout
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.friction import make_friction
 from snake_bullet.generator import urdf_text, validate_units

@@ -85,14 +85,22 @@ def _run(args: argparse.Namespace) -> int:
     if out is None:
         out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
     del load_config
-    bar = tqdm(
-        total=config.learning.trials, desc="trials", unit="trial", file=sys.stderr, disable=None
-    )
+    bars: list[Any] = []  # created on the first update, after any cache pre-fill bar
 
     def progress(done: int, n: int, recent: int) -> None:
-        bar.n = done
-        bar.set_postfix_str(f"successes/50={recent}")
-        bar.refresh()
+        if not bars:
+            bars.append(
+                tqdm(
+                    total=config.learning.trials,
+                    desc="trials",
+                    unit="trial",
+                    file=sys.stderr,
+                    disable=None,
+                )
+            )
+        bars[0].n = done
+        bars[0].set_postfix_str(f"successes/50={recent}")
+        bars[0].refresh()
 
     try:
         summary = train(
@@ -104,10 +112,13 @@ def _run(args: argparse.Namespace) -> int:
             progress=progress,
         )
     except Interrupted as exc:
-        bar.close()
+        for bar in bars:
+            bar.close()  # before the message, so the bar cannot overwrite it
         print(f"snake-bullet train: {exc}", file=sys.stderr)
         return 130
-    bar.close()
+    finally:
+        for bar in bars:
+            bar.close()
     greedy = summary["greedy"]
     print(
         f"{summary['trials']} trials in {summary.get('wall_s', 0):.1f} s; success rate over "
