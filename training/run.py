@@ -167,9 +167,11 @@ class Run:
         )
         return self.write_evaluation(trainer, wall_s)
 
-    def write_evaluation(self, trainer: Trainer, wall_s: float | None = None) -> dict[str, Any]:
+    def write_evaluation(
+        self, trainer: Trainer, wall_s: float | None = None, greedy: dict[str, Any] | None = None
+    ) -> dict[str, Any]:
         cfg = trainer.config
-        greedy = trainer.greedy_rollout()
+        greedy = greedy if greedy is not None else trainer.greedy_rollout()
         plots.locomotion(
             greedy,
             cfg.task.goal,
@@ -321,11 +323,11 @@ def evaluate(
             trainer.qtable = QTable.load(run_dir / "qtable.npz", config.learning.qtable_budget_mb)
         runner = run or Run.__new__(Run)
         runner.dir, runner.config = run_dir, config
-        summary = runner.write_evaluation(trainer)
+        greedy = trainer.greedy_rollout()  # once, for the figure, the summary and the GIF
+        summary = runner.write_evaluation(trainer, greedy=greedy)
         if gif is not None:
             from snake_bullet.render import render_rollout_frames, write_gif
 
-            greedy = trainer.greedy_rollout()
             write_gif(
                 render_rollout_frames(config, greedy["poses"], greedy["shapes"]),
                 gif,
