@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 Pose = tuple[float, float, float]
 
@@ -29,7 +30,7 @@ def compose(pose: Pose, delta: Pose) -> Pose:
 
 
 def body_points(
-    head: Pose, angles_deg: list[int] | tuple[int, ...], link_length: float
+    head: Pose, angles_deg: Sequence[float], link_length: float
 ) -> list[tuple[float, float]]:
     """Planar outline of the snake from the head pose and joint angles: the head's front
     end, then every joint, then the tail end (N + 2 points)."""

@@ -17,6 +17,7 @@ each link's body trails along −x of its frame.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import tempfile
@@ -30,7 +31,7 @@ import numpy as np
 from snake_bullet.client import ClientOwner, quiet_stdout
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.io import atomic_write_bytes
-from snake_bullet.poses import Pose
+from snake_bullet.poses import Pose, body_points
 from snake_bullet.unit import UnitSpec
 
 if TYPE_CHECKING:  # training depends on snake_bullet, not the other way round
@@ -55,19 +56,8 @@ def body_segments(
 ) -> list[Segment]:
     """Front and back end of every link, head first: ``N + 1`` segments in the plane."""
     x, y, yaw = (float(v) for v in head_pose)
-    half = link_length / 2.0
-    c, s = math.cos(yaw), math.sin(yaw)
-    segments: list[Segment] = [((x + half * c, y + half * s), (x - half * c, y - half * s))]
-    heading = yaw
-    for angle in angles_deg:
-        heading += math.radians(float(angle))
-        start = segments[-1][1]
-        end = (
-            start[0] - link_length * math.cos(heading),
-            start[1] - link_length * math.sin(heading),
-        )
-        segments.append((start, end))
-    return segments
+    points = body_points((x, y, yaw), angles_deg, link_length)
+    return list(itertools.pairwise(points))
 
 
 def subsample_indices(count: int, max_frames: int = MAX_FRAMES) -> list[int]:
