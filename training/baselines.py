@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.poses import compose
 from snake_bullet.propagation import ShapeGraph
 from training.config import TrainConfig
 from training.encoding import StateEncoder, bin_index, goal_observation
@@ -368,9 +369,7 @@ def periodic_gait_speeds(
                     succ = graph.successors(node)[a]
                     if succ < 0:
                         break
-                    dx, dy, dyaw = backend.transition(node, a)
-                    c, sn = math.cos(yaw), math.sin(yaw)
-                    x, y, yaw = x + c * dx - sn * dy, y + sn * dx + c * dy, yaw + dyaw
+                    x, y, yaw = compose((x, y, yaw), backend.transition(node, a))
                     node = succ
                     if k == steps // 2 - 1:
                         half = (x, y)
@@ -449,12 +448,10 @@ class WholeBodyLearner:
             return pose, shape, task.penalty_joint, PENALTY_JOINT
         misses = self.cache.misses
         t0 = time.perf_counter()
-        dx, dy, dyaw = self.cache.get(shape, target)
+        delta = self.cache.get(shape, target)
         if self.cache.misses != misses:
             self.sim_s += time.perf_counter() - t0
-        x, y, yaw = pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        pose = (x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw)
+        pose = compose(pose, delta)
         distance, direction = goal_observation(*pose, task.goal)
         if distance <= task.goal_radius:
             return pose, target, task.reward_goal, SUCCESS

@@ -8,10 +8,10 @@ trajectories.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from snake_bullet.backends import Backend
+from snake_bullet.poses import compose
 from snake_bullet.propagation import ShapeGraph
 from training.config import TrainConfig
 from training.encoding import StateEncoder, goal_observation
@@ -75,10 +75,7 @@ class ReachTask:
         if succ < 0:
             terms["joint"] = task.penalty_joint
             return StepResult(task.penalty_joint, PENALTY_JOINT, terms)
-        dx, dy, dyaw = self.backend.transition(self.node, action)
-        x, y, yaw = self.pose
-        c, s = math.cos(yaw), math.sin(yaw)
-        self.pose = (x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw)
+        self.pose = compose(self.pose, self.backend.transition(self.node, action))
         self.node = succ
         self.history = self.encoder.history.push(*self.history, action)
         distance, direction = self.observation()
