@@ -38,7 +38,7 @@ from training import plots
 from training.config import TrainConfig, diff_configs, load_config
 from training.qtable import QTable
 from training.task import OUTCOMES, SUCCESS
-from training.trainer import History, Trainer
+from training.trainer import History, Trainer, tail_length
 
 CHECKPOINT = "checkpoint.sbc"
 CHECKPOINT_KIND, CHECKPOINT_VERSION = "checkpoint", 1
@@ -55,7 +55,7 @@ def history_csv(history: History) -> str:
 
 
 def success_rate_last(history: History, fraction: float = 0.1) -> float:
-    n = max(1, math.ceil(len(history) * fraction))
+    n = tail_length(len(history), fraction)
     return float(history.successes()[-n:].mean()) if len(history) else 0.0
 
 

@@ -37,6 +37,7 @@ from snake_bullet.errors import ConfigError, CorruptFileError, RunDirError, expe
 from snake_bullet.io import atomic_write_bytes, atomic_write_text
 from training.config import TrainConfig, diff_configs
 from training.task import OUTCOMES, SUCCESS
+from training.trainer import tail_length
 
 FORMAT = "snake-bullet-sweep"
 VERSION = 1
@@ -148,7 +149,7 @@ def history_metrics(outcome: Sequence[int], steps: Sequence[int]) -> dict[str, A
     if trials == 0:
         raise ConfigError(expected("history", "at least one trial", trials))
     wins = np.asarray(outcome) == SUCCESS
-    tail = max(1, trials // 10)
+    tail = tail_length(trials)
     tail_wins = wins[-tail:]
     tail_steps = np.asarray(steps)[-tail:][tail_wins]
     window = learning_window(trials)

@@ -38,6 +38,11 @@ from training.task import (
 _BLOCK = 1 << 16
 
 
+def tail_length(trials: int, fraction: float = 0.1) -> int:
+    """How many trials "the last 10%" means: one definition for summaries and sweeps."""
+    return max(1, math.ceil(trials * fraction))
+
+
 @dataclass
 class History:
     """One row per trial: outcome code, steps taken, return."""
