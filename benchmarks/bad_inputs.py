@@ -11,7 +11,7 @@ markdown for ``docs/reliability.md``::
     python benchmarks/bad_inputs.py > /tmp/table.md                # in-process, ~5 s
     python benchmarks/bad_inputs.py --subprocess > /tmp/table.md   # real processes, ~50 s
 
-``--subprocess`` runs every case as ``python -m snake_bullet.cli ...``, so the
+``--subprocess`` runs every case as ``python -m training.cli ...``, so the
 stderr is exactly what a user sees (a C library printing to fd 2 would show).
 It exits 1 if any case does not give exit code 2 and one line on stderr, or
 changes its folder.
@@ -34,8 +34,8 @@ from typing import Any
 
 import tomli_w
 
-from snake_bullet.cli import main
 from snake_bullet.unit import default_unit_path
+from training.cli import main
 
 #: The tiny run every train case starts from: N=2, p=1, 5 trials of at most 20 steps.
 TINY: dict[str, Any] = {
@@ -325,9 +325,9 @@ def run_case(case: Case, folder: Path) -> tuple[int, str, str]:
 
 
 def run_process(case: Case, folder: Path) -> tuple[int, str, str]:
-    """Run one case as a real ``python -m snake_bullet.cli`` process inside ``folder``."""
+    """Run one case as a real ``python -m training.cli`` process inside ``folder``."""
     result = subprocess.run(
-        [sys.executable, "-m", "snake_bullet.cli", *case.argv],
+        [sys.executable, "-m", "training.cli", *case.argv],
         cwd=folder,
         capture_output=True,
         text=True,

@@ -24,7 +24,7 @@ import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -33,9 +33,6 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.io import atomic_write_bytes
 from snake_bullet.poses import Pose, body_points
 from snake_bullet.unit import UnitSpec
-
-if TYPE_CHECKING:  # training depends on snake_bullet, not the other way round
-    from training.config import TrainConfig
 
 Point = tuple[float, float]
 Segment = tuple[Point, Point]
@@ -381,28 +378,6 @@ def render_frames(
                 scene.add_trail_point((float(poses[i][0]), float(poses[i][1])))
             frames.append(scene.image(fixed or follow_camera(segs, scene.aspect, span)))
     return frames
-
-
-def render_rollout_frames(
-    config: TrainConfig,
-    poses: Sequence[Pose | Sequence[float]],
-    shapes: Sequence[Sequence[float]],
-    **options: Any,
-) -> list[np.ndarray]:
-    """:func:`render_frames` for a run's config (its unit, N, goal and goal radius).
-
-    ``poses``/``shapes`` are e.g. ``Trainer.greedy_rollout()``'s; ``options`` go to
-    :func:`render_frames` (``width``, ``height``, ``camera``, ``max_frames``, ``trail``).
-    """
-    return render_frames(
-        config.robot.unit_spec(),
-        config.robot.units,
-        poses,
-        shapes,
-        goal=config.task.goal,
-        goal_radius=config.task.goal_radius,
-        **options,
-    )
 
 
 def write_gif(

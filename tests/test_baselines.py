@@ -9,7 +9,6 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet.cli import main
 from snake_bullet.errors import ConfigError
 from training.baselines import (
     COLUMNS,
@@ -24,6 +23,7 @@ from training.baselines import (
     run_whole_body,
     whole_body_size_row,
 )
+from training.cli import main
 from training.config import load_config
 from training.spaces import space_sizes
 from training.sweep import prefill

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet.cli import main
 from snake_bullet.generator import load_spec, urdf_text
 from snake_bullet.unit import UnitSpec
+from training.cli import main
 
 
 def run_cli(capfd: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

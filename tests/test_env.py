@@ -17,10 +17,10 @@ from gymnasium.utils.env_checker import check_env
 import snake_bullet  # noqa: F401  (registers the envs)
 from snake_bullet.backends import make_backend
 from snake_bullet.envs import ENVS, register_envs
-from snake_bullet.envs.reach import ReachEnv
 from snake_bullet.rollout import bouncing_gait
 from training.config import TaskConfig, load_config
 from training.encoding import StateEncoder
+from training.envs.reach import ReachEnv
 from training.task import ReachTask, make_graph
 from training.trainer import Trainer
 
@@ -42,7 +42,7 @@ def _env(cache_dir: str, **kwargs: object) -> ReachEnv:
 def test_registered_with_the_paper_step_cap():
     spec = gymnasium.spec(ENV_ID)
     assert spec.max_episode_steps == TaskConfig().max_steps == 400
-    assert spec.entry_point == "snake_bullet.envs.reach:ReachEnv"
+    assert spec.entry_point == "training.envs.reach:ReachEnv"
     assert [e[0] for e in ENVS] == [ENV_ID]
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a second registration must not warn 'overriding'

@@ -1,6 +1,6 @@
 """Nothing is lost: ``snake-bullet train`` killed at a random moment resumes to the same run.
 
-A real ``python -m snake_bullet.cli train`` process (N=3, p=2, 3000 trials, a
+A real ``python -m training.cli train`` process (N=3, p=2, 3000 trials, a
 checkpoint every 100, the cached backend on a pre-filled cache, so the run is
 fast and deterministic) is started, signalled at a random moment drawn from a
 seeded generator, uniform in [0.3, 0.9] x the wall time of the same run left
@@ -49,9 +49,9 @@ import numpy as np
 import pytest
 import tomli_w
 
-from snake_bullet.cli import main
 from snake_bullet.errors import CorruptFileError
 from snake_bullet.io import read_checked_arrays
+from training.cli import main
 from training.qtable import QTable
 from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION
 
@@ -107,7 +107,7 @@ def setup(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path | float]:
 
 
 def _command(config: Path, out: Path, cache: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "snake_bullet.cli", "train", "--config", str(config),
+    return [sys.executable, "-m", "training.cli", "train", "--config", str(config),
             "--out", str(out), "--cache-dir", str(cache), "--jobs", "1", *extra]  # fmt: skip
 
 
@@ -255,7 +255,7 @@ def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
 def _sweep_available() -> bool:
     import importlib.util
 
-    from snake_bullet.cli import COMMANDS
+    from training.cli import COMMANDS
 
     return "sweep" in COMMANDS and importlib.util.find_spec("training.sweep") is not None
 
@@ -264,7 +264,7 @@ SWEEP_SEED = 20240602
 
 
 def _sweep(setup: dict, out: Path) -> list[str]:
-    return [sys.executable, "-m", "snake_bullet.cli", "sweep", "--config", str(setup["config"]),
+    return [sys.executable, "-m", "training.cli", "sweep", "--config", str(setup["config"]),
             "--units", "3", "--past", "1,2", "--seeds", "2", "--trials", "800", "--jobs", "1",
             "--cache-dir", str(setup["cache"]), "--no-plots", "--out", str(out)]  # fmt: skip
 

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from snake_bullet import cli
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import propagate
+from training import cli
 from training.markov import (
     _count_numpy,
     _count_python,

@@ -24,7 +24,6 @@ import numpy as np
 import pytest
 
 from snake_bullet.backends import make_backend
-from snake_bullet.cli import main
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import (
     CacheError,
@@ -42,6 +41,7 @@ from snake_bullet.propagation import parse_action_string
 from snake_bullet.rollout import plan_targets
 from snake_bullet.unit import UnitSpec
 from training import run as run_module
+from training.cli import main
 from training.config import (
     EncodingConfig,
     LearningConfig,

@@ -11,7 +11,6 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from snake_bullet.cli import main
 from snake_bullet.errors import ConfigError
 from snake_bullet.render import (
     MAX_FRAMES,
@@ -20,12 +19,13 @@ from snake_bullet.render import (
     grid_spacing,
     overview_camera,
     render_frames,
-    render_rollout_frames,
     subsample_indices,
     write_gif,
 )
 from snake_bullet.unit import UnitSpec
+from training.cli import main
 from training.config import load_config
+from training.rendering import render_rollout_frames
 
 SPEC = UnitSpec()
 

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet import cli
 from snake_bullet.errors import ConfigError
+from training import cli
 from training.spaces import format_bytes, space_sizes, space_table
 
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import training.sweep as sweep_module
-from snake_bullet.cli import main
 from snake_bullet.errors import ConfigError, RunDirError
+from training.cli import main
 from training.config import load_config
 from training.sweep import (
     COLUMNS,

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from snake_bullet.cli import main
+from training.cli import main
 from training.qtable import QTable
 
 TINY = ["--units", "3", "--past", "2", "--trials", "40", "--checkpoint-every", "10"]

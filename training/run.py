@@ -326,7 +326,8 @@ def evaluate(
         greedy = trainer.greedy_rollout()  # once, for the figure, the summary and the GIF
         summary = runner.write_evaluation(trainer, greedy=greedy)
         if gif is not None:
-            from snake_bullet.render import render_rollout_frames, write_gif
+            from snake_bullet.render import write_gif
+            from training.rendering import render_rollout_frames
 
             write_gif(
                 render_rollout_frames(config, greedy["poses"], greedy["shapes"]),

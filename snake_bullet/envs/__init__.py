@@ -1,20 +1,24 @@
-"""Gymnasium environments: the paper's goal-reaching task as ``SnakeBullet/Reach-v0``.
+"""Gymnasium registration: the paper's goal-reaching task as ``SnakeBullet/Reach-v0``.
 
 Registration is one table, swimmer_v5 style: the time limit lives in it
 (``max_episode_steps``, the paper task's step cap of 400), not in the env.
-Importing this package registers the envs and imports only gymnasium; the env
-module (PyBullet, the learner's task) loads when ``gymnasium.make`` builds one.
+Importing this package registers the envs and imports only gymnasium.
 
-``import snake_bullet`` registers them too, and ``gymnasium.make
-("snake_bullet:SnakeBullet/Reach-v0")`` imports the package first by itself.
-Gymnasium >= 1.0 has no entry-point plugin mechanism, so none is declared.
+The env class itself lives in the learning layer (:mod:`training.envs.reach`),
+because it composes the learner's task and state encoder; this layer never
+imports it.  Gymnasium resolves the entry-point *string* when ``gymnasium.make``
+builds an env, so ``import snake_bullet`` keeps registering the id while the
+import graph stays one-way (checked by the import-linter contract in
+pyproject.toml).  ``gymnasium.make("snake_bullet:SnakeBullet/Reach-v0")``
+imports the package first by itself.  Gymnasium >= 1.0 has no entry-point
+plugin mechanism, so none is declared.
 """
 
 from __future__ import annotations
 
 #: ``(id, entry point, max_episode_steps)`` of every env this package provides.
 ENVS: tuple[tuple[str, str, int], ...] = (
-    ("SnakeBullet/Reach-v0", "snake_bullet.envs.reach:ReachEnv", 400),
+    ("SnakeBullet/Reach-v0", "training.envs.reach:ReachEnv", 400),
 )
 
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import directory, nonnegative_int, positive_int
+from training.cli._types import directory, nonnegative_int, positive_int
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:

@@ -6,9 +6,9 @@ import argparse
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import positive_float, positive_int
 from snake_bullet.errors import ConfigError
 from snake_bullet.generator import load_spec, urdf_text, write_urdf
+from training.cli._types import positive_float, positive_int
 
 
 def add_parser(subparsers: Any) -> None:

@@ -7,7 +7,7 @@ import os
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import directory, positive_int
+from training.cli._types import directory, positive_int
 
 
 def add_parser(sub: Any) -> None:

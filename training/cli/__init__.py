@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="snake-bullet", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
-        importlib.import_module(f"snake_bullet.cli.{name}").add_parser(sub)
+        importlib.import_module(f"training.cli.{name}").add_parser(sub)
     return parser
 
 

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from snake_bullet.cli._types import int_range, nonnegative_int, positive_int
+from training.cli._types import int_range, nonnegative_int, positive_int
 
 
 def add_parser(subparsers: Any) -> None:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from snake_bullet.cli._types import nonnegative_int, positive_int
+from training.cli._types import nonnegative_int, positive_int
 from training.markov import DEFAULT_SAMPLES, MAX_EXHAUSTIVE_STARTS, markov_check
 
 

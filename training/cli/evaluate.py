@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from snake_bullet.cli._types import directory
+from training.cli._types import directory
 
 
 def add_parser(sub: Any) -> None:

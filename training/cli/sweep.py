@@ -8,7 +8,7 @@ import sys
 import time
 from typing import Any
 
-from snake_bullet.cli._types import int_range, positive_int
+from training.cli._types import int_range, positive_int
 
 
 def add_parser(subparsers: Any) -> None:

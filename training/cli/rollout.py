@@ -8,9 +8,9 @@ import math
 import sys
 from typing import Any
 
-from snake_bullet.cli._types import directory, finite_float, positive_float, positive_int
 from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
 from snake_bullet.rollout import rollout, summarize
+from training.cli._types import directory, finite_float, positive_float, positive_int
 
 
 def add_parser(subparsers: Any) -> None:

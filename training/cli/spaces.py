@@ -6,8 +6,8 @@ import argparse
 import json
 from typing import Any
 
-from snake_bullet.cli._types import int_range
 from snake_bullet.errors import ConfigError
+from training.cli._types import int_range
 
 _COLUMNS = ("N", "S_os", "S_oa", "S_ps", "S_pa", "Q original", "Q proposed")
 

@@ -1,0 +1,1 @@
+"""Gymnasium environments over the learner's task (registered by ``import snake_bullet``)."""
