@@ -4,6 +4,10 @@ The learner asks ``transition(node, action)`` for the head-frame displacement of
 one control step from the propagation state ``node`` (a :class:`ShapeGraph`
 id), and calls ``begin_trial()`` at every reset.  It never imports pybullet, so
 both backends are interchangeable and training tests run on the memo.
+
+:class:`Backend` names everything a user of a backend may call; nothing probes
+for attributes of one implementation (its cache, its world).  :func:`choose_backend`
+is the one place that decides which backend a friction model gets.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from typing import Protocol
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose, relative
-from snake_bullet.primitives import Key, PrimitiveCache
+from snake_bullet.primitives import CACHE_FRICTION, Key, PrimitiveCache
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
 
@@ -24,11 +28,47 @@ BACKENDS = ("cached", "full")
 class Backend(Protocol):
     name: str
 
-    def begin_trial(self) -> None: ...
+    def begin_trial(self) -> None:
+        """A trial starts: put the body back at the start (where there is a body)."""
 
-    def transition(self, node: int, action: int) -> Pose: ...
+    def transition(self, node: int, action: int) -> Pose:
+        """Head-frame displacement of one control step from ``node`` under ``action``."""
 
-    def close(self) -> None: ...
+    @property
+    def primitives_simulated(self) -> int:
+        """Primitives simulated (not found in a cache) since this backend was made."""
+
+    def measured_body(self) -> tuple[Pose, list[float]] | None:
+        """The simulated body's measured head pose and joint angles (degrees), for
+        drawing it as it is; ``None`` where no body is simulated between steps."""
+
+    def save(self) -> None:
+        """Persist what was learned about the physics (new primitives); may do nothing."""
+
+    def close(self) -> None:
+        """Save, then release the simulation."""
+
+
+def choose_backend(
+    requested: str | None, friction: str, default: str = "cached"
+) -> tuple[str, str | None]:
+    """The backend for a run, and a note to print when the default had to give way.
+
+    An explicit request is kept (the cache refuses a friction it cannot represent,
+    with its own message).  Without one, ``default`` (a config's ``backend``) is
+    used, except that ``cached`` with heading-dependent friction becomes ``full``.
+    """
+    for name in (requested, default):
+        if name is not None and name not in BACKENDS:
+            raise ConfigError(expected("backend", f"one of {BACKENDS}", name))
+    if requested is not None:
+        return requested, None
+    if default == "cached" and friction != CACHE_FRICTION:
+        return "full", (
+            f"note: friction {friction!r} is heading dependent; using the full backend "
+            f"(the primitive cache needs {CACHE_FRICTION!r})"
+        )
+    return default, None
 
 
 class CachedBackend:
@@ -53,6 +93,16 @@ class CachedBackend:
             delta = self.cache.get(self.graph.states[node].angles, self.graph.states[succ].angles)
             self.memo[key] = delta
         return delta
+
+    @property
+    def primitives_simulated(self) -> int:
+        return self.cache.misses
+
+    def measured_body(self) -> None:
+        return None
+
+    def save(self) -> None:
+        self.cache.save()
 
     def close(self) -> None:
         self.cache.save()
@@ -80,6 +130,15 @@ class FullBackend:
         before = self.world.head_pose()
         self.world.step(self.graph.states[succ].angles)
         return relative(before, self.world.head_pose())
+
+    #: Every step is simulated; nothing is kept.
+    primitives_simulated = 0
+
+    def measured_body(self) -> tuple[Pose, list[float]]:
+        return self.world.head_pose(), self.world.joint_angles_deg()
+
+    def save(self) -> None:
+        return None
 
     def close(self) -> None:
         self.world.close()

@@ -40,6 +40,8 @@ VERSION = 1
 #: Bump when the simulation of a primitive changes in a way the hash cannot see.
 PROTOCOL = "reset-restore-settle-cosine-v1"
 DEFAULT_MAX_RESIDUAL = 0.02  # m/s
+#: The one friction model whose primitives are exact (rotation invariant).
+CACHE_FRICTION = "coulomb"
 
 Shape = tuple[int, ...]
 Key = tuple[Shape, Shape]
@@ -89,10 +91,10 @@ class PrimitiveCache:
         max_residual_speed: float = DEFAULT_MAX_RESIDUAL,
         notify: Callable[[str], None] | None = None,
     ) -> None:
-        if physics.friction != "coulomb":
+        if physics.friction != CACHE_FRICTION:
             raise CacheError(
                 f"the primitive cache needs rotation-invariant friction: expected friction "
-                f"'coulomb', got {physics.friction!r} (its motion depends on the world "
+                f"{CACHE_FRICTION!r}, got {physics.friction!r} (its motion depends on the world "
                 "heading); use --backend full"
             )
         self.spec, self.units, self.physics = spec, units, physics

@@ -21,10 +21,9 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.friction import make_friction
 from snake_bullet.generator import urdf_text, validate_units
 from snake_bullet.physics import PhysicsConfig
+from snake_bullet.poses import Pose
 from snake_bullet.trajectory import cosine_profile
 from snake_bullet.unit import UnitSpec
-
-Pose = tuple[float, float, float]
 
 
 def _yaw_of(quaternion: Sequence[float]) -> float:

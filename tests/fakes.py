@@ -1,7 +1,8 @@
 """Fake backends for fast learner tests: deterministic kinematics, no PyBullet.
 
-They implement the :class:`snake_bullet.backends.Backend` protocol
-(``name``, ``begin_trial``, ``transition``, ``close``) and record every call,
+They implement the :class:`snake_bullet.backends.Backend` protocol (``name``,
+``begin_trial``, ``transition``, ``primitives_simulated``, ``measured_body``,
+``save``, ``close``) and record every call,
 so tests can check *that* the learner consulted the backend (and when it did not).
 """
 
@@ -26,6 +27,7 @@ class FakeBackend:
         self.motion = motion
         self.calls: list[tuple[int, int]] = []
         self.trials = 0
+        self.saves = 0
         self.closed = False
 
     def begin_trial(self) -> None:
@@ -34,6 +36,15 @@ class FakeBackend:
     def transition(self, node: int, action: int) -> Pose:
         self.calls.append((node, action))
         return self.motion(node, action)
+
+    #: Nothing is simulated, so nothing is cached or saved.
+    primitives_simulated = 0
+
+    def measured_body(self) -> None:
+        return None
+
+    def save(self) -> None:
+        self.saves += 1
 
     def close(self) -> None:
         self.closed = True

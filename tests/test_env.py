@@ -243,7 +243,7 @@ def test_env_matches_reach_task_step_for_step(cache_dir):
     encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
     backend = make_backend(
         "cached",
-        config.robot.unit_spec(),
+        config.robot.spec,
         UNITS,
         config.physics,
         graph,

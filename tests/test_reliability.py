@@ -399,7 +399,7 @@ def test_a_corrupted_cache_is_reported_and_rebuilt_identically(
     (cache_file,) = cache.glob("primitives-*.sbc")
     original = read_checked_arrays(cache_file, kind=FORMAT, version=VERSION)
     config = _tiny()
-    spec, units, physics = config.robot.unit_spec(), config.robot.units, config.physics
+    spec, units, physics = config.robot.spec, config.robot.units, config.physics
     for label, damaged in _damages(cache_file.read_bytes(), flips=4)[::3]:
         _put(cache_file, damaged)
         notes: list[str] = []

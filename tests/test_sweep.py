@@ -7,20 +7,17 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import training.sweep as sweep_module
 from snake_bullet.errors import ConfigError, RunDirError
 from training.cli import main
 from training.config import load_config
+from training.metrics import learning_window
 from training.sweep import (
     COLUMNS,
     Cell,
     Sweep,
-    first_reaching,
-    history_metrics,
-    learning_window,
     plan_cells,
     read_results,
 )
@@ -145,20 +142,6 @@ def test_figures_are_small_pngs(tiny, tmp_path: Path) -> None:
     for figure in figures:
         data = figure.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) < 150_000
-
-
-def test_first_reaching_and_metrics() -> None:
-    wins = np.array([0, 0, 1, 1, 0, 1, 1, 1])
-    assert first_reaching(wins, 2, 0.5) == 3  # trials 2..3 hold one success
-    assert first_reaching(wins, 2, 0.9) == 4  # trials 3..4
-    assert first_reaching(wins, 3, 0.9) == 8  # trials 6..8
-    assert first_reaching(wins, 9, 0.5) is None  # fewer trials than the window
-    assert first_reaching(np.zeros(10), 2, 0.5) is None
-    assert learning_window(20000) == 1000 and learning_window(3000) == 600
-    assert learning_window(3) == 1
-    m = history_metrics([1] * 90 + [0] * 10, [5] * 90 + [7] * 10)
-    assert m["success_rate_last10"] == 1.0 and m["mean_steps_success_last10"] == 7.0
-    assert m["window"] == 20 and m["trial_to_50"] == 100 and m["trial_to_90"] is None
 
 
 def test_plan_cells_validates() -> None:

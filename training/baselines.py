@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from snake_bullet.backends import Backend
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import compose
 from snake_bullet.propagation import ShapeGraph
@@ -131,13 +132,13 @@ def _goal_columns(config: TrainConfig, outcome: str, steps: int) -> dict[str, An
     return {"steps_to_goal": steps, "time_to_goal_s": steps * config.physics.control_dt}
 
 
-def _cache_backend(config: TrainConfig, cache_dir: str | None, graph: ShapeGraph) -> Any:
+def _cache_backend(config: TrainConfig, cache_dir: str | None, graph: ShapeGraph) -> Backend:
     """The cached backend on ``graph`` (node ids are per graph: share it with the task)."""
     from snake_bullet.backends import make_backend
 
     return make_backend(
         "cached",
-        config.robot.unit_spec(),
+        config.robot.spec,
         config.robot.units,
         config.physics,
         graph,
@@ -160,7 +161,7 @@ def run_proposed(config: TrainConfig, cache_dir: str | None = None) -> dict[str,
             log.add(o, s)
         table = trainer.qtable
         visited = table.visited_states()
-        misses = getattr(getattr(trainer.backend, "cache", None), "misses", 0)
+        misses = trainer.backend.primitives_simulated
     return _row(
         "proposed",
         config,
@@ -191,7 +192,7 @@ def run_random(config: TrainConfig, cache_dir: str | None = None) -> dict[str, A
                 if result.outcome is not None:
                     log.add(result.outcome, task.steps)
                     break
-        misses = backend.cache.misses
+        misses = backend.primitives_simulated
     finally:
         backend.close()
     wins = np.asarray(log.outcome) == SUCCESS
@@ -269,9 +270,11 @@ class DesignedGait:
         return self.up if self.direction_up else 1 - self.up
 
 
-def gait_rollout(config: TrainConfig, params: GaitParams, backend: Any) -> dict[str, Any]:
-    """One deterministic trial of the designed gait on ``backend`` (and its graph)."""
-    task = ReachTask(config, backend, backend.graph, StateEncoder(config.encoding, 2))
+def gait_rollout(
+    config: TrainConfig, params: GaitParams, backend: Backend, graph: ShapeGraph
+) -> dict[str, Any]:
+    """One deterministic trial of the designed gait on ``backend`` (built on ``graph``)."""
+    task = ReachTask(config, backend, graph, StateEncoder(config.encoding, 2))
     gait = DesignedGait(config, params)
     outcome = TIMEOUT
     for _ in range(config.task.max_steps):
@@ -299,11 +302,14 @@ def run_designed_gait(
     """The default gait's row, and one line per grid point (amplitude × steering gain)."""
     params = params or GaitParams()
     start = time.perf_counter()
-    backend = _cache_backend(config, cache_dir, make_graph(config))
+    graph = make_graph(config)
+    backend = _cache_backend(config, cache_dir, graph)
     try:
-        main = gait_rollout(config, params, backend)
-        grid_rows = [{**vars(p), **gait_rollout(config, p, backend)} for p in grid if p != params]
-        misses = backend.cache.misses
+        main = gait_rollout(config, params, backend, graph)
+        grid_rows = [
+            {**vars(p), **gait_rollout(config, p, backend, graph)} for p in grid if p != params
+        ]
+        misses = backend.primitives_simulated
     finally:
         backend.close()
     wins = [r for r in grid_rows if r["outcome"] == OUTCOMES[SUCCESS]]
@@ -415,7 +421,7 @@ class WholeBodyLearner:
         self.qtable = QTable(self.n_states, len(self.deltas), config.learning.qtable_budget_mb)
         root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
         self.cache = PrimitiveCache(
-            config.robot.unit_spec(), units, config.physics, root / WHOLE_BODY_CACHE
+            config.robot.spec, units, config.physics, root / WHOLE_BODY_CACHE
         )
         self.rng = np.random.Generator(np.random.PCG64(config.learning.seed))
         self.log = TrialLog()

@@ -12,18 +12,19 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
+from snake_bullet.backends import BACKENDS
 from snake_bullet.configio import from_mapping, load_toml, to_mapping, with_overrides
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.generator import validate_units
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.unit import UnitSpec
 
-BACKENDS = ("cached", "full")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 
@@ -46,7 +47,11 @@ def _int(name: str, value: object, minimum: int) -> int:
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """The snake: chain length and unit overrides (``None`` keeps ``urdf/unit.urdf``)."""
+    """The snake: chain length and unit overrides (``None`` keeps ``urdf/unit.urdf``).
+
+    The unit file is read once, when the config is made: :attr:`spec` is the resolved
+    :class:`UnitSpec` that everything downstream is handed.
+    """
 
     #: Number of units N (N joints, N+1 links). The paper uses 9.
     units: int = 9
@@ -62,9 +67,11 @@ class RobotConfig:
             validate_units(self.units)
         except ConfigError:
             raise ConfigError(expected("robot.units", "an integer >= 1", self.units)) from None
-        self.unit_spec()  # the overrides, checked against the unit file's other values
+        _ = self.spec  # read and check the unit now: a bad file fails at load, not mid-run
 
-    def unit_spec(self) -> UnitSpec:
+    @cached_property
+    def spec(self) -> UnitSpec:
+        """The unit file with this config's overrides (parsed once per config)."""
         try:
             return UnitSpec.from_urdf(self.unit_urdf).with_overrides(
                 link_length=self.link_length,
@@ -243,7 +250,21 @@ class TrainConfig:
         if self.backend not in BACKENDS:
             raise ConfigError(expected("backend", f"one of {BACKENDS}", self.backend))
         self.task.shape(self.robot.units)  # validates the initial shape length
+        self._check_joint_limit()
         self._check_goal()
+
+    def _check_joint_limit(self) -> None:
+        """The task may not command a joint past what the robot's joint can do."""
+        robot_limit = self.robot.spec.joint_limit_deg
+        if self.task.joint_limit_deg > robot_limit:
+            raise ConfigError(
+                expected(
+                    "task.joint_limit_deg",
+                    f"<= the robot's joint limit {robot_limit:g}° (robot.joint_limit_deg, "
+                    "or the unit URDF's <limit>)",
+                    self.task.joint_limit_deg,
+                )
+            )
 
     def _check_goal(self) -> None:
         x, y, _ = self.task.start_pose
@@ -258,7 +279,7 @@ class TrainConfig:
                 )
             )
         # No gait can beat no-slip following: about one link length per step.
-        link = self.robot.unit_spec().link_length
+        link = self.robot.spec.link_length
         reach = self.task.max_steps * link
         if distance - self.task.goal_radius > reach:
             raise ConfigError(

@@ -29,7 +29,7 @@ def render_rollout_frames(
     ``render_frames`` (``width``, ``height``, ``camera``, ``max_frames``, ``trail``).
     """
     return render_frames(
-        config.robot.unit_spec(),
+        config.robot.spec,
         config.robot.units,
         poses,
         shapes,

@@ -36,9 +36,10 @@ from snake_bullet.errors import RunDirError
 from snake_bullet.io import atomic_write_text, read_checked_arrays, write_checked_arrays
 from training import plots
 from training.config import TrainConfig, diff_configs, load_config
+from training.metrics import rate_per, success_rate_last
 from training.qtable import QTable
 from training.task import OUTCOMES, SUCCESS
-from training.trainer import History, Trainer, tail_length
+from training.trainer import History, Trainer
 
 CHECKPOINT = "checkpoint.sbc"
 CHECKPOINT_KIND, CHECKPOINT_VERSION = "checkpoint", 1
@@ -52,19 +53,6 @@ def history_csv(history: History) -> str:
     ):
         out.write(f"{i},{OUTCOMES[o]},{s},{r:g}\n")
     return out.getvalue()
-
-
-def success_rate_last(history: History, fraction: float = 0.1) -> float:
-    n = tail_length(len(history), fraction)
-    return float(history.successes()[-n:].mean()) if len(history) else 0.0
-
-
-def rate_per(history: History, block: int = 1000) -> list[tuple[int, float]]:
-    """Success rate per consecutive block of trials: ``[(last trial, rate), ...]``."""
-    ok = history.successes()
-    return [
-        (min(i + block, len(ok)), float(ok[i : i + block].mean())) for i in range(0, len(ok), block)
-    ]
 
 
 class Run:
@@ -99,6 +87,17 @@ class Run:
                     + ("not a directory" if not ancestor.is_dir() else "not writable")
                 )
         self.resume = resume
+
+    @classmethod
+    def open_existing(cls, directory: str | Path) -> Run:
+        """A run directory that ``train`` wrote, under its own ``config.toml``: to read its
+        checkpoint and Q-table and rewrite its evaluation (``evaluate``)."""
+        run_dir = Path(directory)
+        if not (run_dir / "config.toml").is_file():
+            raise RunDirError(f"{str(run_dir)!r} is not a run directory (no config.toml)")
+        if not (run_dir / CHECKPOINT).is_file():
+            raise RunDirError(f"{str(run_dir)!r} is not a complete run directory (no {CHECKPOINT})")
+        return cls(run_dir, load_config(run_dir / "config.toml"), resume=True)
 
     def create(self, trainer: Trainer) -> None:
         """Create the directory all at once with ``config.toml`` and a trial-0 checkpoint.
@@ -138,9 +137,7 @@ class Run:
             version=CHECKPOINT_VERSION,
             meta=meta,
         )
-        save = getattr(getattr(trainer.backend, "cache", None), "save", None)
-        if save is not None:
-            save()
+        trainer.backend.save()  # the primitives simulated so far survive a kill too
 
     def load_checkpoint(self, trainer: Trainer) -> None:
         arrays, meta = read_checked_arrays(
@@ -185,8 +182,10 @@ class Run:
         outcomes = np.bincount(np.asarray(history.outcome, dtype=int), minlength=4)
         summary = {
             "trials": len(history),
-            "success_rate_last_10pct": success_rate_last(history),
-            "success_rate_per_1000": [{"trials": t, "rate": r} for t, r in rate_per(history)],
+            "success_rate_last_10pct": success_rate_last(history.outcome),
+            "success_rate_per_1000": [
+                {"trials": t, "rate": r} for t, r in rate_per(history.outcome)
+            ],
             "outcomes": {name: int(outcomes[i]) for i, name in enumerate(OUTCOMES)},
             "agent_steps": int(sum(history.steps)),
             "greedy": {
@@ -311,20 +310,14 @@ def evaluate(
     directory: str | Path, cache_dir: str | None = None, gif: str | Path | None = None
 ) -> dict[str, Any]:
     """Reload a finished run's Q-table and rewrite its locomotion figure and summary."""
-    run_dir = Path(directory)
-    if not (run_dir / "config.toml").is_file():
-        raise RunDirError(f"{str(run_dir)!r} is not a run directory (no config.toml)")
-    config = load_config(run_dir / "config.toml")
-    run = Run(run_dir, config, resume=True) if (run_dir / CHECKPOINT).is_file() else None
+    run = Run.open_existing(directory)
+    config = run.config
     with Trainer(config, cache_dir=cache_dir) as trainer:
-        if run is not None:
-            run.load_checkpoint(trainer)
-        if (run_dir / "qtable.npz").is_file():
-            trainer.qtable = QTable.load(run_dir / "qtable.npz", config.learning.qtable_budget_mb)
-        runner = run or Run.__new__(Run)
-        runner.dir, runner.config = run_dir, config
+        run.load_checkpoint(trainer)
+        if (run.dir / "qtable.npz").is_file():
+            trainer.qtable = QTable.load(run.dir / "qtable.npz", config.learning.qtable_budget_mb)
         greedy = trainer.greedy_rollout()  # once, for the figure, the summary and the GIF
-        summary = runner.write_evaluation(trainer, greedy=greedy)
+        summary = run.write_evaluation(trainer, greedy=greedy)
         if gif is not None:
             from snake_bullet.render import write_gif
             from training.rendering import render_rollout_frames

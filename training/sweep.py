@@ -21,7 +21,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import sys
 import time
@@ -36,20 +35,16 @@ from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, CorruptFileError, RunDirError, expected
 from snake_bullet.io import atomic_write_bytes, atomic_write_text
 from training.config import TrainConfig, diff_configs
+from training.metrics import history_metrics, success_curve
 from training.task import OUTCOMES, SUCCESS
-from training.trainer import tail_length
 
 FORMAT = "snake-bullet-sweep"
 VERSION = 1
 EXECUTORS = ("local", "ray")
 #: Per-cell keys; everything else in the config is shared by the whole sweep.
 CELL_KEYS = ("robot.units", "encoding.past", "learning.seed", "learning.trials")
-#: Rolling window (trials) for ``trial_to_50`` / ``trial_to_90``, capped at ``trials // 5``.
-MAX_WINDOW = 1000
 #: Skip the exhaustive pre-fill when the propagation graph exceeds this many shapes.
 PREFILL_MAX_NODES = 200_000
-#: Learning-curve points stored per cell (success fraction per block of trials).
-CURVE_POINTS = 100
 
 COLUMNS = (
     "units",
@@ -125,58 +120,13 @@ def base_digest(config: TrainConfig) -> str:
     return hashlib.sha256(payload).hexdigest()[:16]
 
 
-# -- metrics ----------------------------------------------------------------------
-def learning_window(trials: int) -> int:
-    """The rolling window of the trial-to-X% columns: ``min(1000, trials // 5)``, at least 1."""
-    return max(1, min(MAX_WINDOW, trials // 5))
-
-
-def first_reaching(successes: Sequence[bool] | np.ndarray, window: int, level: float) -> int | None:
-    """First trial count ``t`` (1-based) at which the success rate of trials ``t-window+1..t``
-    reaches ``level``; ``None`` if it never does (or there are fewer than ``window`` trials)."""
-    wins = np.asarray(successes, dtype=np.int64)
-    if window < 1 or len(wins) < window:
-        return None
-    cumulative = np.concatenate([[0], np.cumsum(wins)])
-    counts = cumulative[window:] - cumulative[:-window]
-    hits = np.nonzero(counts >= math.ceil(level * window - 1e-9))[0]
-    return int(hits[0]) + window if hits.size else None
-
-
-def history_metrics(outcome: Sequence[int], steps: Sequence[int]) -> dict[str, Any]:
-    """The learning columns of a cell row from a trial history."""
-    trials = len(outcome)
-    if trials == 0:
-        raise ConfigError(expected("history", "at least one trial", trials))
-    wins = np.asarray(outcome) == SUCCESS
-    tail = tail_length(trials)
-    tail_wins = wins[-tail:]
-    tail_steps = np.asarray(steps)[-tail:][tail_wins]
-    window = learning_window(trials)
-    return {
-        "window": window,
-        "success_rate_last10": float(tail_wins.mean()),
-        "trial_to_50": first_reaching(wins, window, 0.5),
-        "trial_to_90": first_reaching(wins, window, 0.9),
-        "mean_steps_success_last10": float(tail_steps.mean()) if tail_steps.size else None,
-    }
-
-
-def success_curve(outcome: Sequence[int], points: int = CURVE_POINTS) -> dict[str, Any]:
-    """Success fraction per block of ``ceil(trials / points)`` trials (for learning curves)."""
-    wins = np.asarray(outcome) == SUCCESS
-    block = max(1, math.ceil(len(wins) / points))
-    rates = [float(wins[i : i + block].mean()) for i in range(0, len(wins), block)]
-    return {"block": block, "success": [round(r, 4) for r in rates]}
-
-
 # -- one cell ---------------------------------------------------------------------
 def _ensure_primitives(config: TrainConfig, cache_dir: str | None, payload: bytes) -> None:
     """Write a shipped cache file where this machine's cache would be, if it has none."""
     from snake_bullet.primitives import PrimitiveCache
 
     cache = PrimitiveCache(
-        config.robot.unit_spec(),
+        config.robot.spec,
         config.robot.units,
         config.physics,
         cache_dir,
@@ -209,7 +159,7 @@ def run_cell(
         history = trainer.history
         states_visited = trainer.qtable.visited_states()
         n_states = trainer.qtable.n_states
-        misses = getattr(getattr(trainer.backend, "cache", None), "misses", 0)
+        misses = trainer.backend.primitives_simulated
     wall = time.perf_counter() - start
     row: dict[str, Any] = {
         "units": cell.units,
@@ -573,7 +523,7 @@ class Sweep:
 
         config = self.config.replace(**{"robot.units": units})
         cache = PrimitiveCache(
-            config.robot.unit_spec(), units, config.physics, self.cache_dir, notify=lambda m: None
+            config.robot.spec, units, config.physics, self.cache_dir, notify=lambda m: None
         )
         return cache.path.read_bytes() if cache.path.exists() else None
 
@@ -609,7 +559,7 @@ def prefill(
             )
             continue
         pairs = reachable_pairs(graph)
-        cache = PrimitiveCache(config_n.robot.unit_spec(), n, config_n.physics, cache_dir)
+        cache = PrimitiveCache(config_n.robot.spec, n, config_n.physics, cache_dir)
         todo = cache.missing(pairs)
         try:
             with tqdm(

@@ -25,6 +25,7 @@ from snake_bullet.backends import Backend, make_backend
 from snake_bullet.errors import CorruptFileError, expected
 from training.config import TrainConfig
 from training.encoding import StateEncoder, bin_index, goal_observation
+from training.metrics import successes
 from training.qtable import QTable
 from training.task import (
     PENALTY_DIRECTION,
@@ -36,11 +37,6 @@ from training.task import (
 )
 
 _BLOCK = 1 << 16
-
-
-def tail_length(trials: int, fraction: float = 0.1) -> int:
-    """How many trials "the last 10%" means: one definition for summaries and sweeps."""
-    return max(1, math.ceil(trials * fraction))
 
 
 @dataclass
@@ -70,7 +66,7 @@ class History:
         )
 
     def successes(self) -> np.ndarray:
-        return np.asarray(self.outcome) == SUCCESS
+        return successes(self.outcome)
 
 
 class Trainer:
@@ -95,7 +91,7 @@ class Trainer:
         self.history = History()
         #: Set (e.g. by a SIGINT handler) to stop at the next trial boundary.
         self.stop_requested = False
-        self.spec = config.robot.unit_spec()
+        self.spec = config.robot.spec
         self.backend = (
             backend
             if backend is not None

@@ -35,9 +35,7 @@ def _cache(args: argparse.Namespace) -> Any:
     from training.task import make_graph
 
     config = load_config(args.config, **{"robot.units": args.units})
-    cache = PrimitiveCache(
-        config.robot.unit_spec(), config.robot.units, config.physics, args.cache_dir
-    )
+    cache = PrimitiveCache(config.robot.spec, config.robot.units, config.physics, args.cache_dir)
     return config, cache, make_graph(config)
 
 

@@ -8,6 +8,7 @@ import math
 import sys
 from typing import Any
 
+from snake_bullet.backends import BACKENDS, choose_backend
 from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
 from snake_bullet.rollout import rollout, summarize
 from training.cli._types import directory, finite_float, positive_float, positive_int
@@ -39,7 +40,7 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument(
         "--backend",
-        choices=("cached", "full"),
+        choices=BACKENDS,
         help="cached: exact motion primitives (default with coulomb friction); "
         "full: continuous PyBullet (default with native)",
     )
@@ -57,7 +58,7 @@ def _physics(args: argparse.Namespace) -> PhysicsConfig:
 def _simulate(args: argparse.Namespace, physics: PhysicsConfig) -> dict[str, list[list[float]]]:
     """The one place that picks how a rollout is computed."""
     pose = (args.x, args.y, args.yaw)
-    backend = args.backend or ("cached" if physics.friction == "coulomb" else "full")
+    backend, _ = choose_backend(args.backend, physics.friction)  # the default needs no note
     if backend == "cached":
         from snake_bullet.rollout import cached_rollout
 

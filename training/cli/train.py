@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from snake_bullet.backends import BACKENDS
 from training.cli._types import directory, nonnegative_int, positive_int
 
 
@@ -13,7 +14,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="TOML config (default: the paper's values)")
     p.add_argument("--units", type=positive_int, help="number of units N")
     p.add_argument("--past", type=nonnegative_int, help="action memory p")
-    p.add_argument("--backend", choices=("cached", "full"), help="simulation backend")
+    p.add_argument("--backend", choices=BACKENDS, help="simulation backend")
     p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
     p.add_argument(
         "--cache-dir",
@@ -23,6 +24,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
 
 
 def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
+    from snake_bullet.backends import choose_backend
     from training.config import load_config
 
     config = load_config(
@@ -35,14 +37,11 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
             **extra,
         },
     )
-    if args.backend is None and config.backend == "cached" and config.physics.friction != "coulomb":
-        # The cache is exact only for rotation-invariant friction: fall back, and say so.
-        print(
-            f"note: friction {config.physics.friction!r} is heading dependent; using the full "
-            "backend (the primitive cache needs 'coulomb')",
-            file=sys.stderr,
-        )
-        config = config.replace(backend="full")
+    backend, note = choose_backend(args.backend, config.physics.friction, config.backend)
+    if note is not None:
+        print(note, file=sys.stderr)
+    if backend != config.backend:
+        config = config.replace(backend=backend)
     return config
 
 

@@ -163,7 +163,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.physics.control_dt}
 
         cfg = self.config
-        self.spec_unit = cfg.robot.unit_spec()
+        self.spec_unit = cfg.robot.spec
         self.graph = make_graph(cfg)
         self.encoder = StateEncoder(cfg.encoding, len(cfg.task.actions_deg))
         backend_impl = make_backend(
@@ -317,11 +317,11 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         from snake_bullet.render import follow_camera, overview_camera
 
         scene = self._scene()
-        world = getattr(self.task.backend, "world", None)
-        if world is not None:  # the full backend: draw the live, measured body
-            pose, angles = world.head_pose(), world.joint_angles_deg()
+        measured = self.task.backend.measured_body()
+        if measured is not None:  # the full backend: draw the live, measured body
+            pose, angles = measured
         else:
-            pose, angles = self.task.pose, self.task.angles
+            pose, angles = self.task.pose, list(self.task.angles)
         scene.set_pose(pose, angles)
         scene.add_trail_point((pose[0], pose[1]))
         segments = scene.segments(pose, angles)

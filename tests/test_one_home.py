@@ -1,0 +1,63 @@
+"""One home per concept: each name below is defined at module level in exactly one
+module of the package, the one listed.  Importers use that definition; a second
+definition (even an equal one) is a second home that can drift."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: concept name -> its one home
+HOMES = {
+    "Pose": "snake_bullet/poses.py",
+    "BACKENDS": "snake_bullet/backends.py",
+    "choose_backend": "snake_bullet/backends.py",
+    "CACHE_FRICTION": "snake_bullet/primitives.py",
+    "tail_length": "training/metrics.py",
+    "success_rate_last": "training/metrics.py",
+    "rate_per": "training/metrics.py",
+    "history_metrics": "training/metrics.py",
+    "OUTCOMES": "training/task.py",
+}
+
+
+def _module_level_names(path: Path) -> set[str]:
+    names: set[str] = set()
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign):
+            names.update(t.id for t in node.targets if isinstance(t, ast.Name))
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            names.add(node.target.id)
+    return names
+
+
+def _definitions() -> dict[str, list[str]]:
+    found: dict[str, list[str]] = {name: [] for name in HOMES}
+    for path in sorted([*ROOT.glob("snake_bullet/**/*.py"), *ROOT.glob("training/**/*.py")]):
+        for name in _module_level_names(path) & set(HOMES):
+            found[name].append(str(path.relative_to(ROOT)))
+    return found
+
+
+@pytest.mark.parametrize("name", sorted(HOMES))
+def test_each_concept_is_defined_once_in_its_home(name: str) -> None:
+    """Mutation tried: ``Pose = tuple[float, float, float]`` back in ``snake_bullet/world.py``
+    (its old second home) fails ``Pose``; ``BACKENDS`` redefined in ``training/config.py``
+    fails ``BACKENDS``."""
+    assert _definitions()[name] == [HOMES[name]]
+
+
+def test_importers_share_the_one_definition() -> None:
+    import snake_bullet.poses
+    import snake_bullet.world
+    import training.config
+    from snake_bullet import backends
+
+    assert snake_bullet.world.Pose is snake_bullet.poses.Pose
+    assert training.config.BACKENDS is backends.BACKENDS
