@@ -5,6 +5,12 @@ one control step from the propagation state ``node`` (a :class:`ShapeGraph`
 id), and calls ``begin_trial()`` at every reset.  It never imports pybullet, so
 both backends are interchangeable and training tests run on the memo.
 
+``pure`` is the one thing a learner may assume beyond that: when it is true the
+displacement depends on ``(node, action)`` alone, so the learner may ask once
+per pair and keep the answer in its own table (the compiled trial loop does,
+and then skips ``begin_trial``, which must do nothing).  Continuous physics is
+not pure: a step starts from wherever the last one left the body.
+
 :class:`Backend` names everything a user of a backend may call; nothing probes
 for attributes of one implementation (its cache, its world).  :func:`choose_backend`
 is the one place that decides which backend a friction model gets.
@@ -27,6 +33,8 @@ BACKENDS = ("cached", "full")
 
 class Backend(Protocol):
     name: str
+    #: ``transition`` depends on ``(node, action)`` alone and ``begin_trial`` does nothing.
+    pure: bool
 
     def begin_trial(self) -> None:
         """A trial starts: put the body back at the start (where there is a body)."""
@@ -75,10 +83,11 @@ class CachedBackend:
     """Displacements from the primitive memo, resolved once per (node, action)."""
 
     name = "cached"
+    pure = True
 
     def __init__(self, cache: PrimitiveCache, graph: ShapeGraph) -> None:
         self.cache, self.graph = cache, graph
-        #: (node * n_actions + action) -> displacement; the trainer reads it directly.
+        #: (node * n_actions + action) -> displacement, for the readable path's repeats.
         self.memo: dict[int, Pose] = {}
         self._actions = len(graph.actions)
 
@@ -113,6 +122,7 @@ class FullBackend:
     """Continuous PyBullet simulation; one world, reset to the start at every trial."""
 
     name = "full"
+    pure = False
 
     def __init__(
         self, spec: UnitSpec, units: int, physics: PhysicsConfig, graph: ShapeGraph, start: Pose

@@ -19,12 +19,18 @@ from training.trainer import Trainer
 
 
 class FakeBackend:
-    """Returns ``motion(node, action)`` as the head-frame displacement of every step."""
+    """Returns ``motion(node, action)`` as the head-frame displacement of every step.
+
+    ``pure=False`` (the default) makes the trainer ask it on every step, through the
+    readable loop, so ``calls`` lists every step; ``pure=True`` lets the compiled
+    loop ask once per ``(node, action)``.
+    """
 
     name = "fake"
 
-    def __init__(self, motion: Callable[[int, int], Pose]) -> None:
+    def __init__(self, motion: Callable[[int, int], Pose], pure: bool = False) -> None:
         self.motion = motion
+        self.pure = pure
         self.calls: list[tuple[int, int]] = []
         self.trials = 0
         self.saves = 0
@@ -50,9 +56,9 @@ class FakeBackend:
         self.closed = True
 
 
-def constant_backend(delta: Pose) -> FakeBackend:
+def constant_backend(delta: Pose, pure: bool = False) -> FakeBackend:
     """Every step moves the head by the same ``(dx, dy, dyaw)`` in its own frame."""
-    return FakeBackend(lambda node, action: delta)
+    return FakeBackend(lambda node, action: delta, pure)
 
 
 class SteeringBackend(FakeBackend):
@@ -71,8 +77,9 @@ class SteeringBackend(FakeBackend):
         actions_deg: tuple[int, ...],
         step: float = 0.1,
         gain: float = 0.5,
+        pure: bool = True,
     ) -> None:
-        super().__init__(self._move)
+        super().__init__(self._move, pure)
         self.graph = graph
         self.actions_deg = actions_deg
         self.step, self.gain = step, gain
@@ -98,10 +105,11 @@ def learner_config(**overrides: Any) -> TrainConfig:
 
 
 def steering_trainer(
-    config: TrainConfig, step: float = 0.1, gain: float = 0.5
+    config: TrainConfig, step: float = 0.1, gain: float = 0.5, pure: bool = True
 ) -> tuple[Trainer, SteeringBackend]:
-    """A :class:`Trainer` on a :class:`SteeringBackend` bound to the trainer's graph."""
-    backend = SteeringBackend(None, config.task.actions_deg, step, gain)
+    """A :class:`Trainer` on a :class:`SteeringBackend` bound to the trainer's graph
+    (compiled loop when ``pure``, readable loop otherwise)."""
+    backend = SteeringBackend(None, config.task.actions_deg, step, gain, pure)
     trainer = Trainer(config, backend=backend)
     backend.graph = trainer.graph
     return trainer, backend

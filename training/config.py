@@ -251,6 +251,7 @@ class TrainConfig:
             raise ConfigError(expected("backend", f"one of {BACKENDS}", self.backend))
         self.task.shape(self.robot.units)  # validates the initial shape length
         self._check_joint_limit()
+        self._check_state_index()
         self._check_goal()
 
     def _check_joint_limit(self) -> None:
@@ -263,6 +264,26 @@ class TrainConfig:
                     f"<= the robot's joint limit {robot_limit:g}° (robot.joint_limit_deg, "
                     "or the unit URDF's <limit>)",
                     self.task.joint_limit_deg,
+                )
+            )
+
+    def _check_state_index(self) -> None:
+        """Q-table indices ``state * actions + action`` are int64 (numpy, the kernel)."""
+        enc, actions = self.encoding, len(self.task.actions_deg)
+
+        def entries(past: int) -> int:
+            histories = (actions ** (past + 1) - 1) // (actions - 1)
+            bins = enc.distance_regions * enc.direction_regions * enc.angle_regions
+            return bins * histories * actions
+
+        if entries(enc.past) > 2**63:
+            largest = max(p for p in range(enc.past) if entries(p) <= 2**63)
+            raise ConfigError(
+                expected(
+                    "encoding.past",
+                    f"at most {largest} here (the Q-table index must fit int64: "
+                    f"{entries(enc.past):.3g} entries)",
+                    enc.past,
                 )
             )
 

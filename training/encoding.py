@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from training.config import EncodingConfig
+from training.hypot import hypot
 
 
 def bin_index(edges: Sequence[float], value: float) -> int:
@@ -114,4 +115,4 @@ def goal_observation(
     relative = math.degrees(math.atan2(dy, dx) - yaw) % 360.0
     if relative > 180.0:
         relative -= 360.0
-    return math.hypot(dx, dy), relative
+    return hypot(dx, dy), relative

@@ -1,4 +1,10 @@
-"""The paper's figures: Fig. 6 (successes per 50 trials) and Fig. 7 (the learned gait)."""
+"""The paper's figures: Fig. 6 (successes per 50 trials) and Fig. 7 (the learned gait).
+
+Drawn with matplotlib's object API on the Agg canvas, without ``pyplot`` (whose
+import and figure manager cost more than the drawing) and with a fixed layout
+rather than ``bbox_inches="tight"`` (which draws every figure twice): a warm
+training run spends most of its fixed cost here otherwise (docs/speed.md).
+"""
 
 from __future__ import annotations
 
@@ -13,19 +19,17 @@ from snake_bullet.io import atomic_write_bytes
 from snake_bullet.poses import body_points
 
 
-def _figure() -> Any:
-    import matplotlib
+def _figure(width: float, height: float) -> Any:
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return Figure(figsize=(width, height), dpi=80)
 
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=80, bbox_inches="tight")
-    _figure().close(fig)
+    FigureCanvasAgg(fig).print_png(buffer)
     return atomic_write_bytes(path, buffer.getvalue())
 
 
@@ -39,8 +43,9 @@ def successes_per_window(successes: np.ndarray, window: int = 50) -> tuple[np.nd
 def learning_curve(
     successes: np.ndarray, path: str | os.PathLike[str], title: str, window: int = 50
 ) -> Path:
-    plt = _figure()
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig = _figure(7, 3.6)
+    ax = fig.subplots()
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.14, top=0.91)
     trials, counts = successes_per_window(np.asarray(successes, dtype=int), window)
     ax.plot(trials, counts, lw=0.6, color="tab:blue", label=f"successes per {window} trials")
     if len(counts) >= 20:
@@ -69,14 +74,18 @@ def locomotion(
     outlines: int = 8,
 ) -> Path:
     """Head path with body outlines at intervals, and joint angles against time."""
-    plt = _figure()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1, 1.3]})
+    from matplotlib import colormaps
+    from matplotlib.patches import Circle
+
+    fig = _figure(11, 4.6)
+    ax, bx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.3]})
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.11, top=0.92, wspace=0.18)
     poses, shapes = rollout["poses"], rollout["shapes"]
     xs, ys = [p[0] for p in poses], [p[1] for p in poses]
-    ax.add_patch(plt.Circle(goal, goal_radius, color="tab:green", alpha=0.25, label="goal"))
+    ax.add_patch(Circle(goal, goal_radius, color="tab:green", alpha=0.25, label="goal"))
     ax.plot(*goal, "x", color="tab:green")
     picks = np.unique(np.linspace(0, len(poses) - 1, outlines).round().astype(int))
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     for rank, i in enumerate(picks):
         pts = np.array(body_points(poses[i], shapes[i], link_length))
         ax.plot(

@@ -25,3 +25,30 @@ def boltzmann_choice(q: Sequence[float], temperature: float, u: float) -> int:
         if threshold < acc:
             return action
     return len(weights) - 1
+
+
+def select_action(q: Sequence[float], temperature: float, u: float) -> int:
+    """The learner's draw, eq. (12) by inverse CDF on one uniform ``u``, float for float.
+
+    This is the rule every recorded history used, and the compiled trial loop
+    (:mod:`training.kernel`) computes the same floats.  With two actions it is the
+    logistic form ``p0 = 1 / (1 + exp((q1 - q0) / T))``, one ``exp`` (0 past
+    ``z = 700``, where ``exp`` would overflow).  With more it is
+    :func:`boltzmann_choice` with the weights summed left to right, as CPython
+    3.11's ``sum`` did (3.12 compensates; an explicit loop does not change).
+    """
+    if len(q) == 2:
+        z = (q[1] - q[0]) / temperature
+        p0 = 1.0 / (1.0 + math.exp(z)) if z < 700.0 else 0.0
+        return 0 if u < p0 else 1
+    top = max(q)
+    weights = [math.exp((v - top) / temperature) for v in q]
+    total = 0.0
+    for w in weights:
+        total += w
+    threshold, acc = u * total, 0.0
+    for action, w in enumerate(weights):
+        acc += w
+        if threshold < acc:
+            return action
+    return len(weights) - 1

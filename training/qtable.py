@@ -1,10 +1,13 @@
-"""Q-tables: dense numpy when it fits the memory budget, sparse otherwise.
+"""Q-tables: dense numpy when it fits the memory budget, a hash table otherwise.
 
 Both expose ``values``, an object indexed by ``state * n_actions + action``
 that reads 0.0 for unseen entries and takes assignments: a ``memoryview`` of
-the dense array, or a dict that does not insert on read.  The learner's hot
-loop is therefore the same code for both, and neither pays numpy's per-scalar
-overhead.
+the dense array, or a view of the open-addressing table of
+:mod:`training.hashtable` that does not insert on read.  The readable learner
+is therefore the same code for both.  The compiled trial loop works on the same
+storage (:meth:`QTable.dense_array` or :attr:`QTable.hash`), so nothing is
+copied between the two paths.  A sparse table's entries are the keys ever
+assigned (an update that leaves 0.0 still creates one), on both paths.
 """
 
 from __future__ import annotations
@@ -17,14 +20,64 @@ import numpy as np
 
 from snake_bullet.errors import CorruptFileError, expected
 from snake_bullet.io import read_checked_arrays, write_checked_arrays
+from training import hashtable
 
 FORMAT = "qtable"
 VERSION = 1
 
 
-class _SparseValues(dict[int, float]):
-    def __missing__(self, key: int) -> float:
-        return 0.0
+class HashValues:
+    """``int -> float`` over a :mod:`training.hashtable` table; absent keys read 0.0.
+
+    ``keys``, ``vals`` and ``count`` (a one-element int64 array, so the kernel can
+    update it in place) are replaced when the table grows.
+    """
+
+    def __init__(self) -> None:
+        self.keys = np.empty(0, dtype=np.int64)
+        self.vals = np.empty(0, dtype=np.float64)
+        self.count = np.zeros(1, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return int(self.count[0])
+
+    def __getitem__(self, key: int) -> float:
+        return float(hashtable.lookup(self.keys, self.vals, key))
+
+    def __setitem__(self, key: int, value: float) -> None:
+        if not hashtable.contains(self.keys, key):
+            if len(self) + 1 > self.keys.size * hashtable.MAX_LOAD:
+                self.grow()
+            self.count[0] += 1
+        hashtable.insert_all(
+            self.keys,
+            self.vals,
+            np.array([key], dtype=np.int64),
+            np.array([value], dtype=np.float64),
+        )
+
+    def grow(self) -> None:
+        """Make room for at least one more entry (rehash into twice the capacity)."""
+        self.keys, self.vals = hashtable.grown(self.keys, self.vals, len(self))
+
+    def entries(self) -> tuple[np.ndarray, np.ndarray]:
+        """Keys in increasing order and their values."""
+        used = self.keys != hashtable.EMPTY
+        keys, vals = self.keys[used], self.vals[used]
+        order = np.argsort(keys, kind="stable")
+        return keys[order], vals[order]
+
+    def replace(self, keys: np.ndarray, vals: np.ndarray) -> None:
+        """Hold exactly these entries (``keys`` distinct)."""
+        capacity = hashtable.capacity_for(len(keys)) if len(keys) else 0
+        self.keys = np.full(capacity, hashtable.EMPTY, dtype=np.int64)
+        self.vals = np.zeros(capacity, dtype=np.float64)
+        self.count[0] = hashtable.insert_all(
+            self.keys,
+            self.vals,
+            np.ascontiguousarray(keys, dtype=np.int64),
+            np.ascontiguousarray(vals, dtype=np.float64),
+        )
 
 
 class QTable:
@@ -45,7 +98,7 @@ class QTable:
             self._array = np.zeros(self.n_states * self.n_actions, dtype=np.float64)
             self.values = memoryview(self._array)  # type: ignore[arg-type]  # ndarray is a buffer
         else:
-            self.values = _SparseValues()
+            self.values = HashValues()
 
     # -- inspection ---------------------------------------------------------------
     def row(self, state: int) -> list[float]:
@@ -58,16 +111,28 @@ class QTable:
 
     @property
     def memory_bytes(self) -> int:
-        """Bytes held now (the dense array, or ~the dict's entries)."""
+        """Bytes held now (the dense array, or the hash table's two arrays)."""
         if self._array is not None:
             return int(self._array.nbytes)
-        return len(self.values) * 100  # ~ dict slot + int key + float value
+        return int(self.values.keys.nbytes + self.values.vals.nbytes)
+
+    def dense_array(self) -> np.ndarray:
+        """The live dense table (for the compiled loop); only for ``kind == 'dense'``."""
+        assert self._array is not None, "not a dense table"
+        return self._array
+
+    @property
+    def hash(self) -> HashValues:
+        """The live hash table (for the compiled loop); only for ``kind == 'sparse'``."""
+        assert isinstance(self.values, HashValues), "not a sparse table"
+        return self.values
 
     def visited_states(self) -> int:
         """States with a non-zero Q entry (the same definition for both kinds)."""
         if self._array is not None:
             return int(np.count_nonzero(self._array.reshape(-1, self.n_actions).any(axis=1)))
-        return len({k // self.n_actions for k, v in self.values.items() if v != 0.0})
+        keys, vals = self.values.entries()
+        return int(np.unique(keys[vals != 0.0] // self.n_actions).size)
 
     def describe(self) -> str:
         return (
@@ -77,16 +142,35 @@ class QTable:
         )
 
     # -- persistence --------------------------------------------------------------
-    def to_arrays(self) -> dict[str, np.ndarray]:
+    def to_arrays(self, compact: bool = False) -> dict[str, np.ndarray]:
+        """A snapshot; ``compact`` stores a dense table as its non-zero entries (checkpoints:
+        a p = 8 table is 2.9 MB, its visited part a fifth of that), which loads back to
+        the same bytes."""
         if self._array is not None:
-            return {"dense": self._array.copy()}  # a snapshot, not the live table
-        keys = np.fromiter(self.values.keys(), dtype=np.int64, count=len(self.values))
-        vals = np.fromiter(self.values.values(), dtype=np.float64, count=len(self.values))
-        order = np.argsort(keys)
-        return {"keys": keys[order], "values": vals[order]}
+            if compact:
+                index = np.flatnonzero(self._array.view(np.int64))  # -0.0 counts as set
+                index = index.astype(np.int32 if self._array.size < 2**31 else np.int64)
+                return {"dense_index": index, "dense_value": self._array[index]}
+            return {"dense": self._array.copy()}
+        keys, vals = self.values.entries()
+        return {"keys": keys, "values": vals}
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         if self._array is not None:
+            if "dense_index" in arrays and "dense_value" in arrays:
+                index, value = arrays["dense_index"], arrays["dense_value"]
+                size = self._array.size
+                if (
+                    index.ndim != 1
+                    or index.shape != value.shape
+                    or (len(index) and not 0 <= int(index.min()) <= int(index.max()) < size)
+                ):
+                    raise CorruptFileError(
+                        expected("compact dense Q-table", "in-range indices", index.shape)
+                    )
+                self._array[:] = 0.0
+                self._array[index] = value
+                return
             dense = arrays.get("dense")
             if dense is None or dense.shape != self._array.shape:
                 got = None if dense is None else dense.shape
@@ -97,8 +181,17 @@ class QTable:
                 raise CorruptFileError(
                     expected("sparse Q-table", "keys and values", sorted(arrays))
                 )
-            self.values.clear()
-            self.values.update(zip(arrays["keys"].tolist(), arrays["values"].tolist(), strict=True))
+            keys, vals = arrays["keys"], arrays["values"]
+            if (
+                keys.shape != vals.shape
+                or keys.ndim != 1
+                or len(np.unique(keys)) != len(keys)
+                or (len(keys) and int(keys.min()) < 0)
+            ):
+                raise CorruptFileError(
+                    expected("sparse Q-table", "distinct keys, one value each", keys.shape)
+                )
+            self.values.replace(keys, vals)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         return write_checked_arrays(

@@ -4,17 +4,17 @@ Eq. (1) ``Q(s,a) += α (r + γ max_a' Q(s',a') − Q(s,a))`` with Boltzmann
 selection eq. (12).  Terminal steps (goal, penalties) use ``r`` alone; the step
 cap is a truncation, so the last update of a capped trial bootstraps normally.
 
-The hot loop inlines :class:`training.task.ReachTask`'s rules and the state
-encoding so that it runs on plain Python floats and ints: with a warm primitive
-cache it is the bottleneck, and numpy scalars would cost several times more.
-All randomness comes from one ``numpy.random.Generator``; uniforms are drawn in
-blocks and the block is part of the checkpoint, so a resumed run is identical.
+Two loops, one learner.  On a *pure* backend (the primitive memo) trials run
+in the compiled kernel of :mod:`training.kernel`; on continuous physics they
+run the readable :class:`training.task.ReachTask` loop.  Both compute the same
+floats in the same order, so a seed gives one history whichever runs it
+(``tests/test_kernel.py``).  All randomness comes from one
+``numpy.random.Generator``; uniforms are drawn in blocks and the block is part
+of the checkpoint, so a resumed run is identical.
 """
 
 from __future__ import annotations
 
-import math
-from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,8 +24,10 @@ import numpy as np
 from snake_bullet.backends import Backend, make_backend
 from snake_bullet.errors import CorruptFileError, expected
 from training.config import TrainConfig
-from training.encoding import StateEncoder, bin_index, goal_observation
+from training.encoding import StateEncoder, goal_observation
+from training.kernel import BLOCK, SLICE, CompiledLoop
 from training.metrics import successes
+from training.policy import select_action
 from training.qtable import QTable
 from training.task import (
     PENALTY_DIRECTION,
@@ -35,8 +37,6 @@ from training.task import (
     ReachTask,
     make_graph,
 )
-
-_BLOCK = 1 << 16
 
 
 @dataclass
@@ -86,8 +86,13 @@ class Trainer:
             self.encoder.n_states, len(config.task.actions_deg), config.learning.qtable_budget_mb
         )
         self.rng = np.random.Generator(np.random.PCG64(config.learning.seed))
-        self._draws: list[float] = []
+        self._draws = np.zeros(0, dtype=np.float64)
         self._draw_index = 0
+        #: The generator's state just before it drew ``_draws`` (the checkpoint keeps
+        #: this rather than the 512 KiB block, and draws the block again on load).
+        self._block_state: dict[str, Any] | None = None
+        self._loop: CompiledLoop | None = None
+        self._task: ReachTask | None = None
         self.history = History()
         #: Set (e.g. by a SIGINT handler) to stop at the next trial boundary.
         self.stop_requested = False
@@ -135,134 +140,72 @@ class Trainer:
         return self
 
     def run_trials(self, count: int) -> None:
-        cfg, task, enc = self.config, self.config.task, self.encoder
-        q = self.qtable.values
-        n_actions = len(task.actions_deg)
-        alpha, gamma, temp = cfg.learning.alpha, cfg.learning.gamma, cfg.learning.temperature
-        x0, y0, yaw0 = task.start_pose
-        gx, gy = task.goal
-        goal_r, dir_lim, max_steps = task.goal_radius, task.direction_limit_deg, task.max_steps
-        r_goal, r_dir, r_joint = task.reward_goal, task.penalty_direction, task.penalty_joint
-        d_edges, r_edges, a_edges = enc.distance_edges, enc.direction_edges, enc.angle_edges
-        d_last, r_last = len(d_edges) - 1, len(r_edges) - 1
-        _, n_dir, n_ang, n_hist = enc.shape
-        offsets, past, wrap = enc.history.offsets, enc.config.past, n_actions**enc.config.past
-        graph = self.graph
-        successors, nxt, states, root = graph.successors, graph.next, graph.states, graph.root
-        transition, begin = self.backend.transition, self.backend.begin_trial
-        # Backends that memoise expose their memo; others are asked on every step.
-        memo = getattr(self.backend, "memo", None)
-        if memo is None:
-            memo = {}
-        memo_get = memo.get
-        cos, sin, atan2, hypot, exp, degrees = (
-            math.cos,
-            math.sin,
-            math.atan2,
-            math.hypot,
-            math.exp,
-            math.degrees,
-        )
-        angle_codes: list[int] = []  # per node: its head-angle bin times n_hist
-        d_lo, d_hi, r_lo, r_hi = d_edges[0], d_edges[d_last], r_edges[0], r_edges[r_last]
-        stride_d, stride_r = n_dir * n_ang * n_hist, n_ang * n_hist
-        # Every trial starts in the same state; the readable encoder computes it once.
-        s_start = enc.index(*goal_observation(x0, y0, yaw0, task.goal), states[root].angles[0], 0)
-        draws, di = self._draws, self._draw_index
-        hist = self.history
-        out_o, out_s, out_r = hist.outcome.append, hist.steps.append, hist.returns.append
+        """Run ``count`` trials (fewer if ``stop_requested`` is set meanwhile).
 
+        A pure backend (the primitive memo) runs compiled; any other (continuous
+        physics) runs the readable :class:`ReachTask` loop.  Both give the same floats.
+        """
+        if self.backend.pure:
+            self._run_compiled(count)
+        else:
+            self._run_readable(count)
+
+    def _run_compiled(self, count: int) -> None:
+        if self._loop is None:
+            self._loop = CompiledLoop(self.config, self.graph, self.encoder, self.backend)
+        hist = self.history
+        while count > 0 and not self.stop_requested:
+            n = min(count, SLICE)
+            outcome, steps, returns, self._draws, self._draw_index = self._loop.run(
+                n, self.qtable, self._draws, self._draw_index, self._new_block
+            )
+            hist.outcome.extend(outcome.tolist())
+            hist.steps.extend(steps.tolist())
+            hist.returns.extend(returns.tolist())
+            count -= n
+
+    def _new_block(self) -> np.ndarray:
+        """The next block of uniforms (both loops draw through here)."""
+        self._block_state = self.rng.bit_generator.state
+        return self.rng.random(BLOCK)
+
+    def _run_readable(self, count: int) -> None:
+        """:class:`ReachTask` + :func:`select_action` + eq. (1): the reference learner."""
+        learning = self.config.learning
+        alpha, gamma, temperature = learning.alpha, learning.gamma, learning.temperature
+        q, n_actions = self.qtable, len(self.config.task.actions_deg)
+        draws, di = self._draws, self._draw_index
         for _ in range(count):
             if self.stop_requested:
                 break
-            begin()
-            x, y, yaw, node, hl, hv = x0, y0, yaw0, root, 0, 0
-            s, code = s_start, 0
-            ret, outcome, steps = 0.0, TIMEOUT, 0
-            while steps < max_steps:
-                steps += 1
+            if self._task is None:  # the constructor resets: it begins the first trial
+                self._task = ReachTask(self.config, self.backend, self.graph, self.encoder)
+                task = self._task
+                s = task.state()
+            else:
+                task = self._task
+                s = task.reset()
+            ret = 0.0
+            while True:
                 if di >= len(draws):
-                    draws = self.rng.random(_BLOCK).tolist()
-                    di = 0
-                u = draws[di]
+                    draws, di = self._new_block(), 0
+                a = select_action(q.row(s), temperature, float(draws[di]))
                 di += 1
-                base = s * n_actions
-                if n_actions == 2:
-                    z = (q[base + 1] - q[base]) / temp
-                    p0 = 1.0 / (1.0 + exp(z)) if z < 700.0 else 0.0
-                    a = 0 if u < p0 else 1
-                else:
-                    row = [q[base + k] for k in range(n_actions)]
-                    top = max(row)
-                    weights = [exp((v - top) / temp) for v in row]
-                    threshold, acc, a = u * sum(weights), 0.0, n_actions - 1
-                    for k, w in enumerate(weights):
-                        acc += w
-                        if threshold < acc:
-                            a = k
-                            break
-                succ_row = nxt[node]
-                if succ_row is None:
-                    succ_row = successors(node)
-                succ = succ_row[a]
-                if succ < 0:
-                    r, outcome, target = r_joint, PENALTY_JOINT, r_joint
-                else:
-                    delta = memo_get(node * n_actions + a)
-                    if delta is None:
-                        delta = transition(node, a)
-                    dx, dy, dth = delta
-                    c, sn = cos(yaw), sin(yaw)
-                    x, y, yaw = x + c * dx - sn * dy, y + sn * dx + c * dy, yaw + dth
-                    node = succ
-                    if hl < past:
-                        hl, hv = hl + 1, hv * n_actions + a
-                    else:
-                        hv = (hv * n_actions + a) % wrap
-                    code = offsets[hl] + hv
-                    # -- encode the next state (same as above, kept inline for speed) --
-                    dxg, dyg = gx - x, gy - y
-                    dist = hypot(dxg, dyg)
-                    rel = degrees(atan2(dyg, dxg) - yaw) % 360.0
-                    if rel > 180.0:
-                        rel -= 360.0
-                    if dist <= goal_r:
-                        r, outcome, target = r_goal, SUCCESS, r_goal
-                    elif rel > dir_lim or rel < -dir_lim:
-                        r, outcome, target = r_dir, PENALTY_DIRECTION, r_dir
-                    else:
-                        if dist < d_lo or dist > d_hi:
-                            db = d_last
-                        else:
-                            db = bisect_right(d_edges, dist) - 1
-                            if db == d_last:
-                                db -= 1
-                        if not rel >= r_lo or rel > r_hi:
-                            rb = r_last
-                        else:
-                            rb = bisect_right(r_edges, rel) - 1
-                            if rb == r_last:
-                                rb -= 1
-                        while len(angle_codes) <= node:
-                            angle_codes.append(
-                                bin_index(a_edges, states[len(angle_codes)].angles[0]) * n_hist
-                            )
-                        s2 = db * stride_d + rb * stride_r + angle_codes[node] + code
-                        b2 = s2 * n_actions
-                        best = q[b2]
-                        for k in range(1, n_actions):
-                            if q[b2 + k] > best:
-                                best = q[b2 + k]
-                        r, target = 0.0, gamma * best
-                i = base + a
-                q[i] += alpha * (target - q[i])
-                ret += r
-                if outcome != TIMEOUT:
+                result = task.step(a)
+                if result.outcome in (SUCCESS, PENALTY_DIRECTION, PENALTY_JOINT):
+                    target = result.reward  # terminal
+                else:  # continuing, or truncated by the step cap: bootstrap
+                    s2 = task.state()
+                    target = result.reward + gamma * max(q.row(s2))
+                i = s * n_actions + a
+                q.values[i] += alpha * (target - q.values[i])
+                ret += result.reward
+                if result.outcome is not None:
                     break
                 s = s2
-            out_o(outcome)
-            out_s(steps)
-            out_r(ret)
+            self.history.outcome.append(result.outcome)
+            self.history.steps.append(task.steps)
+            self.history.returns.append(ret)
         self._draws, self._draw_index = draws, di
 
     # -- evaluation ---------------------------------------------------------------
@@ -294,10 +237,10 @@ class Trainer:
 
     # -- checkpoint state ---------------------------------------------------------
     def state_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        arrays = {f"q_{k}": v for k, v in self.qtable.to_arrays().items()}
+        arrays = {f"q_{k}": v for k, v in self.qtable.to_arrays(compact=True).items()}
         arrays.update({f"h_{k}": v for k, v in self.history.to_arrays().items()})
-        arrays["draws"] = np.array(self._draws, dtype=np.float64)
         meta = {
+            "block_rng": self._block_state,
             "draw_index": self._draw_index,
             "rng": self.rng.bit_generator.state,
             "trials_done": len(self.history),
@@ -318,6 +261,16 @@ class Trainer:
         self.history = History.from_arrays(
             {k[2:]: v for k, v in arrays.items() if k.startswith("h_")}
         )
-        self._draws = arrays["draws"].tolist()
+        if "draws" in arrays:  # written before checkpoints kept the block's generator state
+            self._draws, self._block_state = np.array(arrays["draws"], dtype=np.float64), None
+        elif meta.get("block_rng") is None:  # nothing drawn yet
+            self._draws, self._block_state = np.zeros(0, dtype=np.float64), None
+        else:
+            self.rng.bit_generator.state = meta["block_rng"]
+            self._draws = self._new_block()
+            if self.rng.bit_generator.state != meta["rng"]:
+                raise CorruptFileError(
+                    "checkpoint: the uniform block does not lead to the saved generator state"
+                )
         self._draw_index = int(meta["draw_index"])
         self.rng.bit_generator.state = meta["rng"]

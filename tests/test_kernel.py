@@ -1,0 +1,357 @@
+"""The compiled trial loop (training/kernel.py) against the readable learner, float for float.
+
+* the goal distance: the numba port of CPython 3.11's ``math.hypot`` equals
+  ``math.hypot`` on millions of inputs and every edge case; the other float
+  functions the kernel calls equal Python's;
+* kernel vs readable trainer over N, p, action sets and table kinds: per-trial
+  outcome, steps, return, and the Q-table's bytes;
+* a replay: the head pose and the encoded state at every step;
+* a primitive missing mid-run (fake and real PyBullet cache) gives the result of
+  a pre-filled run; the hash table grows mid-trial; checkpoints resume exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fakes import SteeringBackend, learner_config, steering_trainer
+from numba import njit
+
+from snake_bullet.errors import ConfigError
+from training.config import load_config
+from training.encoding import StateEncoder
+from training.hypot import hypot, hypot_port
+from training.kernel import CompiledLoop, _hypot
+from training.task import ReachTask
+from training.trainer import Trainer
+
+TINY_BUDGET = 1e-9
+
+
+# -- float functions -------------------------------------------------------------------------
+@njit(cache=True)
+def _hypot_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(a.size)
+    for i in range(a.size):
+        out[i] = _hypot(a[i], b[i])
+    return out
+
+
+@njit(cache=True)
+def _libm_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(a.size)
+    for i in range(a.size):
+        out[i] = math.hypot(a[i], b[i])
+    return out
+
+
+@njit(cache=True)
+def _misc_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty((6, a.size))
+    for i in range(a.size):
+        out[0, i] = math.degrees(a[i])
+        out[1, i] = (a[i] * 60.0) % 360.0
+        out[2, i] = math.atan2(a[i], b[i])
+        out[3, i] = math.cos(a[i])
+        out[4, i] = math.sin(a[i])
+        out[5, i] = math.exp(b[i] * 100.0)
+    return out
+
+
+def _bits(values) -> np.ndarray:
+    return np.asarray(values, dtype=np.float64).view(np.int64)
+
+
+def _hypot_inputs(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Goal offsets as they occur (metres, mostly within ±10, some near 0), plus magnitudes
+    spread over the whole exponent range and raw bit patterns."""
+    rng = np.random.default_rng(seed)
+    q = n // 4
+    near = rng.uniform(-10.0, 10.0, (2, q))
+    small = rng.uniform(-1.0, 1.0, (2, q)) * 10.0 ** rng.uniform(-8, 0, (2, q))
+    wide = np.sign(rng.uniform(-1, 1, (2, q))) * 10.0 ** rng.uniform(-300, 300, (2, q))
+    raw = rng.integers(0, 2**63 - 1, (2, n - 3 * q), dtype=np.int64).view(np.float64)
+    a, b = np.concatenate([near, small, wide, raw], axis=1)
+    return a, b
+
+
+EDGE = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1e-310, 1e-320, 1.0, -1.0, 3.0,
+        4.0, 0.5, 2.5, 1e-160, 1e160, 1.7976931348623157e308, -1.7976931348623157e308,
+        math.inf, -math.inf, math.nan, 2.0**-1022, 2.0**-1023, 2.0**-1024, 2.0**-1074,
+        0.1, 1e-17, 1e17]  # fmt: skip
+
+
+def test_hypot_port_equals_cpython_on_edge_cases():
+    """Every pair of special values (zeros, subnormals, the largest double, inf, nan).
+
+    Mutation: ``max_e >= -1023`` -> ``max_e >= -1021`` fails on the subnormal pairs.
+    """
+    a = np.array([x for x in EDGE for _ in EDGE])
+    b = np.array([y for _ in EDGE for y in EDGE])
+    expected = [math.hypot(x, y) for x, y in zip(a.tolist(), b.tolist(), strict=True)]
+    assert np.array_equal(_bits(_hypot_many(a, b)), _bits(expected))
+    python = [hypot_port(x, y) for x, y in zip(a.tolist(), b.tolist(), strict=True)]
+    assert np.array_equal(_bits(python), _bits(expected))
+
+
+def test_hypot_port_equals_cpython_on_many_inputs():
+    """2·10^6 pairs compiled, 10^5 in Python; numba's own hypot differs on some of them
+    (the reason for the port; docs/speed.md measured ~0.6% on 10^7 offsets).
+
+    Mutation: ``frac3 += lo * lo`` dropped fails; so does the 3.12 fma variant.
+    """
+    a, b = _hypot_inputs(2_000_000, seed=11)
+    expected = _bits(list(map(math.hypot, a.tolist(), b.tolist())))
+    assert np.array_equal(_bits(_hypot_many(a, b)), expected)
+    assert np.count_nonzero(_bits(_libm_many(a, b)) != expected) > 1000
+    k = 100_000
+    python = list(map(hypot_port, a[:k].tolist(), b[:k].tolist()))
+    assert np.array_equal(_bits(python), expected[:k])
+    assert hypot(3.0, 4.0) == 5.0
+
+
+def test_the_other_float_functions_match_python():
+    """degrees, float %, atan2, cos, sin and exp: numba's equal CPython's bit for bit."""
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-10, 10, 200_000), rng.uniform(-7, 7, 200_000)
+    a[:4], b[:4] = [0.0, -0.0, -6.0, 6.0], [-0.0, 0.0, -1e-300, 7.0]
+    got = _misc_many(a, b)
+    la, lb = a.tolist(), b.tolist()
+    expected = [
+        [math.degrees(x) for x in la],
+        [(x * 60.0) % 360.0 for x in la],
+        [math.atan2(x, y) for x, y in zip(la, lb, strict=True)],
+        [math.cos(x) for x in la],
+        [math.sin(x) for x in la],
+        [math.exp(y * 100.0) for y in lb],
+    ]
+    for row, ref in zip(got, expected, strict=True):
+        assert np.array_equal(_bits(row), _bits(ref))
+
+
+# -- the kernel against the readable loop ------------------------------------------------------
+class _Slipping(SteeringBackend):
+    """The steering snake with a lateral slip, so every term of the pose update counts."""
+
+    def _move(self, node: int, action: int):
+        dx, _, dyaw = super()._move(node, action)
+        return dx, 0.37 * dx * dyaw + 1e-3 * (node % 7), dyaw
+
+
+def _trainer(config, pure: bool, gain: float = 0.3) -> Trainer:
+    backend = _Slipping(None, config.task.actions_deg, 0.1, gain, pure)
+    trainer = Trainer(config, backend=backend)
+    backend.graph = trainer.graph
+    return trainer
+
+
+def _pair(config, gain=0.3):
+    return _trainer(config, True, gain), _trainer(config, False, gain)
+
+
+def _assert_same(a: Trainer, b: Trainer) -> None:
+    assert a.history.outcome == b.history.outcome
+    assert a.history.steps == b.history.steps
+    assert a.history.returns == b.history.returns
+    assert a.qtable.kind == b.qtable.kind
+    qa, qb = a.qtable.to_arrays(), b.qtable.to_arrays()
+    assert qa.keys() == qb.keys()
+    for k in qa:
+        assert qa[k].dtype == qb[k].dtype and qa[k].tobytes() == qb[k].tobytes()
+    assert a.state_arrays()[1]["draw_index"] == b.state_arrays()[1]["draw_index"]
+
+
+CASES = {
+    # name: (overrides, trials)
+    "N2-p0": ({"robot.units": 2, "encoding.past": 0, "task.goal": (-1.0, 1.0)}, 400),
+    "N3-p2": ({}, 600),
+    "N3-p2-sparse": ({"learning.qtable_budget_mb": TINY_BUDGET}, 400),
+    "N5-p4": ({"robot.units": 5, "encoding.past": 4}, 400),
+    "N5-p6-sparse": (
+        {"robot.units": 5, "encoding.past": 6, "learning.qtable_budget_mb": 0.01},
+        300,
+    ),
+    "N4-p3-three-actions": (
+        {"robot.units": 4, "encoding.past": 3, "task.actions_deg": (-5, 5, 10)},
+        300,
+    ),
+    "N3-p1-t-half": ({"encoding.past": 1, "learning.temperature": 0.5, "learning.seed": 9}, 400),
+    "N7-p16-sparse": ({"robot.units": 7, "encoding.past": 16}, 200),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_kernel_matches_the_readable_loop(case):
+    """Same history, same Q-table bytes, same place in the uniform stream.
+
+    Mutations tried: the kernel's ``steps >= max_steps`` as ``>`` fails four cases (timeouts
+    one step longer).  Its goal distance through numba's ``math.hypot`` passes here (a
+    1-ulp difference rarely flips a bin on these small runs): the hypot tests above and
+    the paper-config check in ``benchmarks/train_speed.py`` catch that one.
+    """
+    overrides, trials = CASES[case]
+    config = learner_config(**{"task.max_steps": 40, **overrides})
+    compiled, readable = _pair(config)
+    compiled.run_trials(trials // 2)
+    readable.run_trials(trials // 2)
+    compiled.run_trials(trials - trials // 2)  # a second call continues the same state
+    readable.run_trials(trials - trials // 2)
+    _assert_same(compiled, readable)
+    assert len(set(compiled.history.outcome)) >= 3  # goals, penalties and timeouts occur
+    if "sparse" in case:
+        assert compiled.qtable.kind == "sparse"
+    assert compiled._loop is not None and readable._loop is None
+
+
+def test_kernel_crosses_uniform_blocks_mid_trial():
+    """Over 65,536 steps: a block boundary falls inside a trial and the run stays equal."""
+    compiled, readable = _pair(learner_config())
+    compiled.run_trials(3000)
+    readable.run_trials(3000)
+    ends = np.cumsum(compiled.history.steps)
+    assert ends[-1] > 1 << 16 and (1 << 16) not in ends  # mid-trial
+    assert compiled.state_arrays()[1]["draw_index"] == ends[-1] - (1 << 16)
+    _assert_same(compiled, readable)
+
+
+@pytest.mark.parametrize("units", [3, 5])
+def test_replay_pose_and_state_at_every_step(units):
+    """The kernel's trace replayed through ReachTask: at every step the encoded state before
+    the action and the head pose after it are equal.
+
+    Mutation: ``x + c * dx - sn * dy`` as ``x - sn * dy + c * dx`` fails on the pose.
+    """
+    config = learner_config(**{"robot.units": units, "encoding.past": 3, "task.max_steps": 60})
+    trainer = _trainer(config, pure=True)
+    trainer.run_trials(50)  # learn a little first, so the traced trials differ
+    loop = trainer._loop
+    assert loop is not None
+    n = 3000
+    trace = (np.zeros((n, 3)), np.full((n, 2), -1, dtype=np.int64))
+    _, steps, _, _, _ = loop.run(
+        40, trainer.qtable, trainer._draws, trainer._draw_index, trainer._new_block, trace
+    )
+    total = min(int(steps.sum()), n)
+    assert total > 500
+    poses, states = trace
+    backend = _Slipping(trainer.graph, config.task.actions_deg, 0.1, 0.3, pure=False)
+    task = ReachTask(config, backend, trainer.graph, trainer.encoder)
+    k = 0
+    for trial_steps in steps.tolist():
+        task.reset()
+        for _ in range(trial_steps):
+            if k == total:
+                break
+            assert task.state() == states[k, 0]
+            task.step(int(states[k, 1]))
+            assert task.pose == tuple(poses[k].tolist())
+            k += 1
+    assert k == total
+
+
+# -- misses, growth and resumes ------------------------------------------------------------------
+class _Counting(SteeringBackend):
+    """Counts how often each pair is asked (the compiled loop asks once)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.asked: dict[tuple[int, int], int] = {}
+
+    def transition(self, node, action):
+        self.asked[(node, action)] = self.asked.get((node, action), 0) + 1
+        return super().transition(node, action)
+
+
+def test_lazy_misses_equal_a_prefilled_table():
+    """A run that stops for every new node and displacement equals one on tables filled
+    before the first step (the whole graph expanded, every pair asked)."""
+    config = learner_config(**{"robot.units": 4, "encoding.past": 3, "task.max_steps": 60})
+    lazy_backend = _Counting(None, config.task.actions_deg, 0.1, 0.3)
+    lazy = Trainer(config, backend=lazy_backend)
+    lazy_backend.graph = lazy.graph
+    lazy.run_trials(300)
+    assert lazy._loop is not None and lazy._loop.stops > 100
+    assert set(lazy_backend.asked.values()) == {1}
+
+    full_backend = _Counting(None, config.task.actions_deg, 0.1, 0.3)
+    full = Trainer(config, backend=full_backend)
+    full_backend.graph = full.graph
+    full.graph.expand_all()
+    for node, action, _ in list(full.graph.edges()):
+        full_backend.transition(node, action)
+    loop = CompiledLoop(full.config, full.graph, full.encoder, full_backend)
+    loop.prefill()
+    full._loop = loop
+    full.run_trials(300)
+    assert loop.stops <= 3  # only new uniform blocks
+    _assert_same(lazy, full)
+
+
+def test_real_cache_miss_mid_run_equals_prefilled(tmp_path):
+    """N = 2 on real PyBullet primitives: a cold cache filled as the kernel meets each miss
+    gives the history of a run on a cache pre-filled before training."""
+    config = load_config(
+        **{
+            "robot.units": 2,
+            "encoding.past": 2,
+            "task.goal": (-1.0, 1.0),
+            "task.max_steps": 60,
+            "learning.trials": 150,
+        }
+    )
+    from training.run import prefill_cache
+
+    with Trainer(config, cache_dir=str(tmp_path / "cold")) as cold:
+        cold.learn()
+        assert cold.backend.cache.misses > 5  # type: ignore[attr-defined]
+    with Trainer(config, cache_dir=str(tmp_path / "warm")) as warm:
+        prefill_cache(warm, jobs=1)
+        assert warm.backend.cache.misses == 0  # type: ignore[attr-defined]
+        warm.learn()
+        assert warm.backend.cache.misses == 0  # type: ignore[attr-defined]
+    _assert_same(cold, warm)
+
+
+def test_hash_table_grows_mid_trial_and_keeps_its_entries():
+    config = learner_config(**{"encoding.past": 6, "learning.qtable_budget_mb": TINY_BUDGET})
+    compiled, readable = _pair(config)
+    compiled.run_trials(200)
+    readable.run_trials(200)
+    assert compiled.qtable.hash.keys.size >= 2 * len(compiled.qtable.hash) > 1000
+    _assert_same(compiled, readable)
+
+
+@pytest.mark.parametrize("budget", [256.0, TINY_BUDGET])
+def test_compiled_checkpoint_resume_is_exact(budget):
+    config = learner_config(**{"learning.qtable_budget_mb": budget})
+    whole, _ = steering_trainer(config, gain=0.3)
+    whole.run_trials(500)
+    first, _ = steering_trainer(config, gain=0.3)
+    first.run_trials(230)
+    arrays, meta = first.state_arrays()
+    resumed, _ = steering_trainer(config, gain=0.3)
+    resumed.load_state_arrays(arrays, meta)
+    resumed.run_trials(270)
+    _assert_same(whole, resumed)
+
+
+def test_stop_request_is_honoured_between_slices():
+    trainer, _ = steering_trainer(learner_config(), gain=0.3)
+    trainer.stop_requested = True
+    trainer.run_trials(1000)
+    assert len(trainer.history) == 0
+
+
+# -- the state index must fit int64 -------------------------------------------------------------
+@pytest.mark.parametrize(("past", "ok"), [(16, True), (52, True), (53, False), (64, False)])
+def test_state_index_must_fit_int64(past, ok):
+    """360 x (2^(p+1) - 1) x 2 entries: p = 52 fits int64, p = 53 does not."""
+    if ok:
+        config = load_config(**{"encoding.past": past})
+        enc = StateEncoder(config.encoding, 2)
+        assert enc.n_states * 2 < 2**63
+    else:
+        with pytest.raises(ConfigError, match="int64"):
+            load_config(**{"encoding.past": past})
