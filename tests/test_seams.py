@@ -22,7 +22,7 @@ from training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The members of the protocol (what a learner, a run or an env may call on a backend).
-PROTOCOL = {"name", "begin_trial", "transition", "primitives_simulated", "measured_body"}
+PROTOCOL = {"name", "pure", "begin_trial", "transition", "primitives_simulated", "measured_body"}
 PROTOCOL |= {"save", "close"}
 
 
@@ -45,6 +45,7 @@ class StrictBackend:
 
     __slots__ = ("saves",)
     name = "strict"
+    pure = False
     primitives_simulated = 7
 
     def __init__(self) -> None:

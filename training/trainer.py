@@ -166,7 +166,7 @@ class Trainer:
 
     def _new_block(self) -> np.ndarray:
         """The next block of uniforms (both loops draw through here)."""
-        self._block_state = self.rng.bit_generator.state
+        self._block_state = dict(self.rng.bit_generator.state)
         return self.rng.random(BLOCK)
 
     def _run_readable(self, count: int) -> None:
