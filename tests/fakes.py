@@ -27,6 +27,7 @@ class FakeBackend:
     """
 
     name = "fake"
+    pure: bool = False
 
     def __init__(self, motion: Callable[[int, int], Pose], pure: bool = False) -> None:
         self.motion = motion

@@ -95,11 +95,6 @@ def _getattr_probes(path: Path) -> list[tuple[int, str]]:
     return probes
 
 
-#: The trainer's inlined loop reads the cached backend's memo; the compiled loop of
-#: issue 11 replaces it (and the probe) with the protocol's purity flag.
-ALLOWED = {"training/trainer.py"}
-
-
 @pytest.mark.parametrize(
     "module",
     sorted(
@@ -110,8 +105,6 @@ ALLOWED = {"training/trainer.py"}
 def test_no_module_probes_a_backend_for_attributes(module: str) -> None:
     """Mutation tried: restoring ``getattr(getattr(trainer.backend, "cache", None),
     "misses", 0)`` in ``training/sweep.py`` fails this for that module."""
-    if module in ALLOWED:
-        pytest.skip("the inlined loop's memo read (issue 11)")
     assert _getattr_probes(ROOT / module) == []
 
 
