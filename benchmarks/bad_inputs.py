@@ -8,13 +8,16 @@ and checks exit code 2, exactly one line on stderr, no traceback, and that
 nothing in the folder was created or changed.  This script prints the table as
 markdown for ``docs/reliability.md``::
 
-    python benchmarks/bad_inputs.py > /tmp/table.md                # in-process, ~5 s
-    python benchmarks/bad_inputs.py --subprocess > /tmp/table.md   # real processes, ~50 s
+    python benchmarks/bad_inputs.py > table.md                # in-process, ~10 s
+    python benchmarks/bad_inputs.py --subprocess > table.md   # real processes, ~90 s
 
 ``--subprocess`` runs every case as ``python -m training.cli ...``, so the
 stderr is exactly what a user sees (a C library printing to fd 2 would show).
-It exits 1 if any case does not give exit code 2 and one line on stderr, or
-changes its folder.
+It exits 1 if any case does not give exit code 2 and one line on stderr,
+changes its folder, or takes more than ``--max-cpu-s`` (1) CPU seconds.  The last
+line on stderr gives the slowest case and the time of a reference workload run the
+same way (``snake-bullet --help``), so a case reads as a ratio to it on a machine
+whose speed drifts.
 """
 
 from __future__ import annotations
@@ -23,11 +26,14 @@ import argparse
 import contextlib
 import io
 import os
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -131,6 +137,19 @@ def _generate(name: str, what: str, expect: str, *flags: str, files: dict | None
     return Case(name, what, ("generate", "--out", "snake.urdf", *flags), files or {}, expect=expect)
 
 
+def _sweep(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
+    argv = ("sweep", "--units", "2", "--past", "1", "--seeds", "1", "--trials", "5")
+    return Case(name, what, (*argv, "--cache-dir", CACHE, *flags), expect=expect, **kwargs)
+
+
+#: A folder name one byte over the 255-byte limit of Linux file systems: a path no
+#: process can create, root included (for root, permission bits do not stop a write).
+UNWRITABLE = "n" * 256
+#: The kernel's process table refuses new folders from root too, while ``os.access``
+#: calls it writable: the case that once filled the whole cache before failing.
+NO_MKDIR = "/proc/snake-bullet"
+
+
 def _resume(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
     argv = ("train", "--out", RUN, "--cache-dir", CACHE, "--resume", *flags)
     return Case(name, what, argv, needs_run=True, expect=expect, **kwargs)
@@ -189,6 +208,15 @@ CASES: tuple[Case, ...] = (
          {"bad.toml": "[robot\nunits = 2\n"}, expect="not valid TOML"),
     Case("config-type", "config value of the wrong type", _train(),
          {"bad.toml": tiny_toml(**{"task.goal": "far"})}, expect="task.goal"),
+    # -- sizes that make the work unbounded (one control step must stay bounded) ---------
+    _config("hz-huge", "physics.hz = 1e9 (years per step)", "hz: expected <= 10000",
+            **{"physics.hz": 1e9}),
+    _config("iterations-huge", "physics.solver_iterations = 10^6", "solver_iterations",
+            **{"physics.solver_iterations": 1_000_000}),
+    _config("control-dt-huge", "physics.control_dt = 1e6 s", "control_dt",
+            **{"physics.control_dt": 1e6}),
+    _config("settle-huge", "physics.settle_duration = 1e6 s", "settle_duration",
+            **{"physics.settle_duration": 1e6}),
     # -- unit URDF -----------------------------------------------------------------------
     _config("unit-missing-config", "robot.unit_urdf missing", "does not exist",
             **{"robot.unit_urdf": "nowhere.urdf"}),
@@ -218,6 +246,10 @@ CASES: tuple[Case, ...] = (
                   "--units", "2", "--unit", "unit.urdf", files={"unit.urdf": edit(_unit_text())})
         for key, edit in UNIT_VARIANTS.items()
     ),
+    Case("gen-out-unwritable", "generate: --out cannot be created", ("generate", "--units",
+         "2", "--out", f"{UNWRITABLE}/snake.urdf"), expect="cannot write"),
+    Case("gen-out-dir", "generate: --out is a directory", ("generate", "--units", "2",
+         "--out", "adir"), {"adir/keep": ""}, expect="Is a directory"),
     # -- rollout -------------------------------------------------------------------------
     Case("actions-char", "rollout: action string with 'x'", ("rollout", "--units", "3",
          "--actions", "+x-"), expect="'+' and '-'"),
@@ -225,7 +257,54 @@ CASES: tuple[Case, ...] = (
          "--actions", "+−"), expect="'+' and '-'"),
     Case("actions-limit", "rollout: action beyond the joint limit", ("rollout", "--units", "3",
          "--actions", "++++++"), expect="±25° limit"),
+    Case("rollout-hz-huge", "rollout: --hz 1e9", ("rollout", "--units", "2", "--actions", "+",
+         "--hz", "1e9"), expect="hz: expected <= 10000"),
+    Case("rollout-gif-unwritable", "rollout: --gif cannot be created", ("rollout", "--units",
+         "2", "--actions", "+", "--cache-dir", CACHE, "--gif", f"{UNWRITABLE}/r.gif"),
+         expect="cannot write"),
+    # -- sweep ---------------------------------------------------------------------------
+    _sweep("sweep-units-0", "sweep: --units 0", "sweep units", "--out", "sweep", "--units",
+           "0"),
+    _sweep("sweep-past-neg", "sweep: --past -1", "sweep past", "--out", "sweep", "--past",
+           "-1"),
+    _sweep("sweep-range", "sweep: --units 5..3 (empty range)", "--units", "--out", "sweep",
+           "--units", "5..3"),
+    _sweep("sweep-seeds-0", "sweep: --seeds 0", "--seeds", "--out", "sweep", "--seeds", "0"),
+    _sweep("sweep-config", "sweep: config with physics.hz = 1e9", "hz: expected <= 10000",
+           "--out", "sweep", "--config", "bad.toml",
+           files={"bad.toml": tiny_toml(**{"physics.hz": 1e9})}),
+    _sweep("sweep-out-unwritable", "sweep: --out cannot be created (cold cache)",
+           "cannot write", "--out", f"{UNWRITABLE}/sweep"),
+    _sweep("sweep-out-file", "sweep: --out is a file", "is a file", "--out", "afile",
+           files={"afile": "x"}),
+    # -- cache ---------------------------------------------------------------------------
+    Case("cache-fill-unwritable", "cache fill: --cache-dir cannot be created", ("cache", "fill",
+         "--units", "2", "--cache-dir", f"{UNWRITABLE}/cache"), expect="cannot write"),
+    Case("cache-fill-config", "cache fill: config with physics.hz = 1e9", ("cache", "fill",
+         "--config", "bad.toml", "--cache-dir", CACHE),
+         {"bad.toml": tiny_toml(**{"physics.hz": 1e9})}, expect="hz: expected <= 10000"),
+    Case("cache-info-file", "cache info: --cache-dir is a file", ("cache", "info", "--units",
+         "2", "--cache-dir", "afile"), {"afile": "x"}, expect="is a file"),
+    Case("cache-info-native", "cache info: native friction has no cache", ("cache", "info",
+         "--config", "bad.toml", "--cache-dir", CACHE),
+         {"bad.toml": tiny_toml(**{"physics.friction": "native"})}, expect="--backend full"),
+    # -- baselines -----------------------------------------------------------------------
+    Case("baselines-out-unwritable", "baselines: --out cannot be created", ("baselines",
+         "--units", "2", "--trials", "5", "--cache-dir", CACHE, "--out",
+         f"{UNWRITABLE}/b"), expect="cannot write"),
+    Case("baselines-whole-body-9", "baselines: --whole-body-units 9 (table too large)",
+         ("baselines", "--units", "2", "--trials", "5", "--cache-dir", CACHE, "--out", "b",
+          "--whole-body-units", "9"), expect="--whole-body-units"),
     # -- run directories -----------------------------------------------------------------
+    Case("out-unwritable", "--out cannot be created (cold cache: refused before the fill)",
+         (*_train()[:4], f"{UNWRITABLE}/run", "--cache-dir", CACHE),
+         {"bad.toml": tiny_toml()}, expect="cannot write"),
+    Case("out-proc", "--out where even root cannot write, though os.access says it can "
+         "(cold cache: refused before the fill)", (*_train()[:4], f"{NO_MKDIR}/run",
+         "--cache-dir", CACHE), {"bad.toml": tiny_toml()}, expect="No such file or directory"),
+    Case("cache-dir-unwritable", "--cache-dir cannot be created",
+         (*_train()[:6], f"{UNWRITABLE}/cache"), {"bad.toml": tiny_toml()},
+         expect="cannot write"),
     Case("run-exists", "run directory exists, no --resume",
          ("train", "--config", "bad.toml", "--out", RUN, "--cache-dir", CACHE),
          {"bad.toml": tiny_toml()}, needs_run=True, expect="--resume"),
@@ -233,7 +312,7 @@ CASES: tuple[Case, ...] = (
          {"bad.toml": tiny_toml(), "afile": "x"}, expect="is a file"),
     Case("out-under-file", "--out lies under a file",
          (*_train()[:4], "afile/run", "--cache-dir", CACHE),
-         {"bad.toml": tiny_toml(), "afile": "x"}, expect="not a directory"),
+         {"bad.toml": tiny_toml(), "afile": "x"}, expect="('afile' is a file)"),
     Case("cache-dir-file", "--cache-dir is a file", (*_train()[:6], "afile"),
          {"bad.toml": tiny_toml(), "afile": "x"}, expect="--cache-dir"),
     Case("resume-no-run", "--resume, directory missing",
@@ -258,6 +337,9 @@ CASES: tuple[Case, ...] = (
     Case("evaluate-qtable-bitflip", "evaluate, qtable.npz bit-flipped",
          ("evaluate", "--run", RUN, "--cache-dir", CACHE), needs_run=True,
          damage=("qtable.npz", _flip_bit), expect="checksum"),
+    Case("evaluate-gif-unwritable", "evaluate, --gif cannot be created",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--gif", f"{UNWRITABLE}/g.gif"),
+         needs_run=True, expect="cannot write"),
     Case("evaluate-not-a-run", "evaluate, not a run directory",
          ("evaluate", "--run", "nothing", "--cache-dir", CACHE), expect="not a run directory"),
 )  # fmt: skip
@@ -294,6 +376,7 @@ def _inside(folder: Path) -> Iterator[None]:
 def set_up(case: Case, folder: Path, prepared: Path | None) -> None:
     """Write the case's inputs into ``folder`` (the finished run from ``prepared``)."""
     for name, text in case.files.items():
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
         (folder / name).write_text(text, encoding="utf-8")
     if case.needs_run:
         if prepared is None:
@@ -315,19 +398,27 @@ def snapshot(folder: Path) -> dict[str, bytes | None]:
 
 def run_case(case: Case, folder: Path) -> tuple[int, str, str]:
     """Run one case in-process inside ``folder``: ``(exit code, stdout, stderr)``."""
+    return run_argv(case.argv, folder)
+
+
+def run_argv(argv: Sequence[str], folder: Path) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     with _inside(folder), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
-            code = main(list(case.argv))
-        except SystemExit as exc:  # argparse usage errors
+            code = main(list(argv))
+        except SystemExit as exc:  # argparse usage errors, --help
             code = int(exc.code or 0)
     return code, out.getvalue(), err.getvalue()
 
 
 def run_process(case: Case, folder: Path) -> tuple[int, str, str]:
     """Run one case as a real ``python -m training.cli`` process inside ``folder``."""
+    return process_argv(case.argv, folder)
+
+
+def process_argv(argv: Sequence[str], folder: Path) -> tuple[int, str, str]:
     result = subprocess.run(
-        [sys.executable, "-m", "training.cli", *case.argv],
+        [sys.executable, "-m", "training.cli", *argv],
         cwd=folder,
         capture_output=True,
         text=True,
@@ -336,33 +427,61 @@ def run_process(case: Case, folder: Path) -> tuple[int, str, str]:
     return result.returncode, result.stdout, result.stderr
 
 
+def cpu_seconds(subprocess_mode: bool) -> float:
+    """CPU time so far of this process (in-process) or of its finished children."""
+    if subprocess_mode:
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+    return time.process_time()
+
+
 def _cell(text: str) -> str:
+    text = text.replace(UNWRITABLE, "UNWRITABLE")  # 256 characters, named in the doc
     return text.replace("|", "\\|").replace("`", "'")
 
 
 def main_table(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--subprocess", action="store_true", help="one real process per case")
-    runner = run_process if parser.parse_args(argv).subprocess else run_case
+    parser.add_argument(
+        "--max-cpu-s",
+        type=float,
+        default=1.0,
+        help="a case that takes more CPU seconds than this fails (default 1)",
+    )
+    args = parser.parse_args(argv)
+    runner = run_process if args.subprocess else run_case
     failures = 0
+    times: list[tuple[float, float, str]] = []
     rows = ["| bad input | command | exit | message (stderr, one line) |", "|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as tmp:
         prepared = prepare_run(Path(tmp) / "prepared")
+        # The reference workload, timed the same way: parsing `--help` (imports included
+        # in a real process), so a case's time reads as a ratio to it.
+        (Path(tmp) / "reference").mkdir()
+        cpu, wall = cpu_seconds(args.subprocess), time.perf_counter()
+        (process_argv if args.subprocess else run_argv)(["--help"], Path(tmp) / "reference")
+        reference = (cpu_seconds(args.subprocess) - cpu, time.perf_counter() - wall)
         for case in CASES:
             folder = Path(tmp) / case.name
             folder.mkdir()
             set_up(case, folder, prepared if case.needs_run else None)
             before = snapshot(folder)
+            cpu, wall = cpu_seconds(args.subprocess), time.perf_counter()
             try:
                 code, out, err = runner(case, folder)
             except Exception as exc:  # a gap: report it instead of stopping the table
                 code, out, err = -1, "", f"uncaught {type(exc).__name__}: {exc}\n"
+            times.append(
+                (cpu_seconds(args.subprocess) - cpu, time.perf_counter() - wall, case.name)
+            )
             ok = (
                 code == 2
                 and out == ""
                 and err.count("\n") == 1
                 and case.expect in err
                 and snapshot(folder) == before
+                and times[-1][0] <= args.max_cpu_s
             )
             failures += not ok
             command = " ".join(["snake-bullet", *case.argv])
@@ -371,6 +490,14 @@ def main_table(argv: list[str] | None = None) -> int:
                 f"| `{_cell(err.strip())}` |"
             )
     print("\n".join(rows))
+    slow_cpu, slow_wall, slow_name = max(times)
+    print(
+        f"{len(CASES)} cases; slowest {slow_name!r}: {slow_cpu:.2f} CPU-s, {slow_wall:.2f} s "
+        f"wall; median {statistics.median(t[0] for t in times):.2f} CPU-s; reference "
+        f"'snake-bullet --help': {reference[0]:.2f} CPU-s, {reference[1]:.2f} s wall "
+        f"({'real processes' if args.subprocess else 'in-process'})",
+        file=sys.stderr,
+    )
     if failures:
         print(f"{failures} case(s) failed", file=sys.stderr)
     return 1 if failures else 0

@@ -9,7 +9,10 @@ Runs the N-unit snake (default N = 9) through the ±25° bouncing propagation ga
 2. rotation spread of the body-frame result over initial yaws, coulomb vs native;
 3. displacement per step vs friction ratio μ_l/μ_t ∈ {10, 20, 50, 100} at several
    scales of μ_l;
-4. the regime of the ``coulomb`` law: how often each axis is at its Coulomb cap.
+4. the regime of the ``coulomb`` law: how often each axis is at its Coulomb cap;
+5. the joint reference: the default cosine move vs the target commanded once per
+   step, for each hz (table T);
+6. a uniform rescale k of both friction coefficients (table K).
 
 Usage::
 
@@ -42,6 +45,7 @@ HZ = (120.0, 240.0, 480.0, 960.0)
 ITERATIONS = (10, 20, 50)
 RATIOS = (10, 20, 50, 100)
 LATERAL_SCALES = (1.0, 5.0, 20.0)
+PARTS = ("convergence", "spread", "friction", "regime", "trajectory", "rescale")
 
 
 def measure(units: int, actions: str, physics: PhysicsConfig) -> dict[str, Any]:
@@ -140,6 +144,58 @@ def friction_regime(units: int, actions: str) -> list[dict[str, Any]]:
             }
         )
     print("  regime done", file=sys.stderr, flush=True)
+    return rows
+
+
+def trajectories(units: int, actions: str) -> list[dict[str, Any]]:
+    """The joint reference against dt: the default cosine move vs a step command.
+
+    ``step`` sets ``move_duration`` to one substep, so the servo gets the new target at
+    the first substep and holds it: the target commanded once per control step.
+    """
+    rows = []
+    for profile in ("cosine", "step"):
+        for hz in HZ:
+            move = PhysicsConfig().move_duration if profile == "cosine" else 1.0 / hz
+            row = measure(units, actions, PhysicsConfig(hz=hz, move_duration=move))
+            row["profile"] = profile
+            rows.append(row)
+            print(f"  trajectory {profile} hz={hz:g} done", file=sys.stderr, flush=True)
+    for row in rows:
+        finest = max((r for r in rows if r["profile"] == row["profile"]), key=lambda r: r["hz"])
+        gap = math.dist((row["forward_m"], row["left_m"]), (finest["forward_m"], finest["left_m"]))
+        row["error_vs_finest"] = gap / finest["distance_m"]
+    return rows
+
+
+#: Uniform rescales k of the default (μ_t, μ_l) = (0.2, 20): the ratio stays 100.
+RESCALES = (0.05, 0.25, 0.5, 1.0, 2.0, 4.0, 50.0, 100.0)
+
+
+def rescales(units: int, actions: str) -> list[dict[str, Any]]:
+    """A uniform rescale of both coefficients, k·(μ_t, μ_l), at the default rate.
+
+    Below its cap the ``coulomb`` law is the viscous ``-m v / τ``, which no μ enters;
+    only the caps ``k μ m g`` scale.  So the motion changes with k while some axis is
+    capped, and stops changing (bit for bit) once k is so large that none is.
+    """
+    rows = []
+    base = PhysicsConfig()
+    for k in RESCALES:
+        physics = replace(
+            base, mu_tangential=k * base.mu_tangential, mu_lateral=k * base.mu_lateral
+        )
+        row = measure(units, actions, physics)
+        tangential, lateral = _slip_speeds(units, actions, physics)
+        tau, g = physics.coulomb_time_constant, physics.gravity
+        row["scale"] = k
+        row["per_step_m"] = row["distance_m"] / len(actions)
+        row["saturated_t"] = sum(v > physics.mu_tangential * g * tau for v in tangential) / len(
+            tangential
+        )
+        row["saturated_n"] = sum(v > physics.mu_lateral * g * tau for v in lateral) / len(lateral)
+        rows.append(row)
+        print(f"  rescale k={k:g} done", file=sys.stderr, flush=True)
     return rows
 
 
@@ -344,6 +400,66 @@ def report(results: dict[str, Any]) -> str:
             ],
         ),
         "",
+        "### The joint reference vs dt (step = the target commanded once per control step)",
+        "",
+        _table(
+            [
+                "profile",
+                "hz",
+                "forward m",
+                "left m",
+                "|d| m",
+                "vs finest hz",
+                "heading °",
+                "residual max m/s",
+                "tracking max °",
+            ],
+            [
+                [
+                    r["profile"],
+                    f"{r['hz']:g}",
+                    f"{r['forward_m']:.4f}",
+                    f"{r['left_m']:.4f}",
+                    f"{r['distance_m']:.4f}",
+                    f"{100 * r['error_vs_finest']:.2f}%",
+                    f"{r['heading_change_deg']:.2f}",
+                    f"{r['residual_max_mps']:.1e}",
+                    f"{r['tracking_max_deg']:.1e}",
+                ]
+                for r in results["trajectory"]
+            ],
+        ),
+        "",
+        "### Uniform rescale k·(μ_t, μ_l) of the defaults (ratio 100 throughout)",
+        "",
+        _table(
+            [
+                "k",
+                "μ_t",
+                "μ_l",
+                "per step m",
+                "heading °",
+                "at cap t",
+                "at cap n",
+                "residual max m/s",
+                "forward m (17 digits)",
+            ],
+            [
+                [
+                    f"{r['scale']:g}",
+                    f"{r['mu_tangential']:g}",
+                    f"{r['mu_lateral']:g}",
+                    f"{r['per_step_m']:.4f}",
+                    f"{r['heading_change_deg']:.2f}",
+                    f"{100 * r['saturated_t']:.1f}%",
+                    f"{100 * r['saturated_n']:.1f}%",
+                    f"{r['residual_max_mps']:.1e}",
+                    f"{r['forward_m']!r}",
+                ]
+                for r in results["rescale"]
+            ],
+        ),
+        "",
         f"Total wall time: {results['wall_s']:.0f} s",
     ]
     return "\n".join(out)
@@ -356,12 +472,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="also write the raw results to this JSON file")
     parser.add_argument(
         "--only",
-        choices=("convergence", "spread", "friction", "regime"),
+        choices=PARTS,
         action="append",
         help="run only these parts (repeatable)",
     )
     args = parser.parse_args(argv)
-    parts = args.only or ["convergence", "spread", "friction", "regime"]
+    parts = args.only or list(PARTS)
     actions = bouncing_gait(args.steps)
     started = time.perf_counter()
     results: dict[str, Any] = {
@@ -373,6 +489,8 @@ def main(argv: list[str] | None = None) -> int:
         "spread": spreads(args.units, actions) if "spread" in parts else [],
         "friction": friction_ratios(args.units, actions) if "friction" in parts else [],
         "regime": friction_regime(args.units, actions) if "regime" in parts else [],
+        "trajectory": trajectories(args.units, actions) if "trajectory" in parts else [],
+        "rescale": rescales(args.units, actions) if "rescale" in parts else [],
     }
     results["wall_s"] = time.perf_counter() - started
     print(report(results))

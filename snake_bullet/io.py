@@ -10,6 +10,7 @@ payload bytes.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import io
 import json
@@ -53,6 +54,50 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     finally:
         os.close(dir_fd)
     return target
+
+
+def check_writable_dir(path: str | os.PathLike[str]) -> None:
+    """Raise :class:`OSError` now if files cannot be written into folder ``path``.
+
+    The cheap check a command runs before its expensive work (a cache fill, a training
+    run), so an unwritable ``--out`` fails in a second, not after the work is lost.  It
+    does what the atomic writer will do, creating the missing folders and a temporary
+    file in the last one, then removes everything it made: a read-only file system, a
+    name too long, a path under a file or a folder without write permission all fail
+    here, for root too (``os.access`` would pass them).
+    """
+    target = Path(path)
+    if os.path.lexists(target) and not target.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "Not a directory", str(target))
+    missing: list[Path] = []
+    probe = target
+    while not os.path.lexists(probe):  # False for a name too long: mkdir reports it below
+        missing.append(probe)
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    created: list[Path] = []
+    try:
+        for folder in reversed(missing):
+            folder.mkdir()  # NotADirectoryError under a file, ENAMETOOLONG, EROFS, EACCES
+            created.append(folder)
+        try:
+            fd, tmp = tempfile.mkstemp(dir=target, prefix=".write-check.", suffix=".tmp")
+        except OSError as exc:  # name the folder, not the probe file
+            raise type(exc)(exc.errno, exc.strerror, str(target)) from None
+        os.close(fd)
+        os.unlink(tmp)
+    finally:
+        for folder in reversed(created):
+            folder.rmdir()
+
+
+def check_writable_file(path: str | os.PathLike[str]) -> None:
+    """Raise :class:`OSError` now if :func:`atomic_write_bytes` could not write ``path``."""
+    target = Path(path)
+    if target.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "Is a directory", str(target))
+    check_writable_dir(target.parent)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:

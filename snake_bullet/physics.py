@@ -1,9 +1,9 @@
 """Physical parameters of a simulation, validated once, hashed by the primitive cache.
 
 Defaults come from the convergence study in ``docs/physics.md``: the
-rotation-invariant ``coulomb`` friction at μ_t/μ_l = 0.2/20 (ratio 100; PHYSICS.md §6:
-ratio 10 makes the paper's task unlearnable, and the coefficients are scaled up so
-the body comes to rest within each step), 240 Hz, 20 solver iterations,
+rotation-invariant ``coulomb`` friction at μ_t/μ_l = 0.2/20 (ratio 100: at ratio 10 the
+paper's task is never learned, docs/physics.md#ratio-10-is-not-learned; the
+coefficients are scaled up so the body comes to rest within each step), 240 Hz, 20 solver iterations,
 and a 0.3 s cosine move followed by a 0.2 s hold in each 0.5 s control step.
 """
 
@@ -17,6 +17,15 @@ from snake_bullet.errors import ConfigError, expected
 
 FRICTION_MODELS = ("coulomb", "native")
 
+#: Upper limits that keep one simulated control step bounded work.  At the measured
+#: ~8,500 substeps per CPU second (N = 9, docs/physics.md#table-s-simulation-speed),
+#: 10,000 substeps are about 1.2 CPU-s per step, so filling the 4,108 primitives of
+#: N = 9 takes about 1.4 CPU-hours: already far past any setting the study needs
+#: (table C converges by 960 Hz).  ``hz = 1e9`` would take years per step.
+MAX_HZ = 10_000.0
+MAX_SOLVER_ITERATIONS = 1_000
+MAX_SUBSTEPS = 10_000
+
 
 @dataclass(frozen=True)
 class PhysicsConfig:
@@ -24,7 +33,7 @@ class PhysicsConfig:
 
     #: ``coulomb``: explicit per-link anisotropic Coulomb forces in each link's own
     #: frame (rotation invariant, the default); ``native``: PyBullet's
-    #: ``anisotropicFriction`` (depends on world heading, PHYSICS.md §1).
+    #: ``anisotropicFriction`` (depends on world heading: docs/physics.md, table R).
     friction: str = "coulomb"
     #: Friction coefficient along the link axis.
     mu_tangential: float = 0.2
@@ -88,6 +97,27 @@ class PhysicsConfig:
             raise ConfigError(
                 expected("solver_iterations", "an integer >= 1", self.solver_iterations)
             )
+        if self.hz > MAX_HZ:
+            raise ConfigError(expected("hz", f"<= {MAX_HZ:g} substeps per second", self.hz))
+        if self.solver_iterations > MAX_SOLVER_ITERATIONS:
+            raise ConfigError(
+                expected(
+                    "solver_iterations",
+                    f"an integer <= {MAX_SOLVER_ITERATIONS}",
+                    self.solver_iterations,
+                )
+            )
+        for name in ("control_dt", "settle_duration"):
+            seconds = getattr(self, name)
+            if seconds * self.hz > MAX_SUBSTEPS:
+                raise ConfigError(
+                    expected(
+                        name,
+                        f"<= {MAX_SUBSTEPS} substeps = {MAX_SUBSTEPS / self.hz:g} s at "
+                        f"hz = {self.hz:g}",
+                        seconds,
+                    )
+                )
         if self.mu_lateral <= self.mu_tangential:
             raise ConfigError(
                 expected("mu_lateral", f"> mu_tangential = {self.mu_tangential}", self.mu_lateral)

@@ -1,4 +1,4 @@
-"""The exact motion-primitive memo (PHYSICS.md §3).
+"""The exact motion-primitive memo (docs/cache.md#why-it-is-exact).
 
 On flat homogeneous ground, with rotation-invariant friction and a prescribed
 joint trajectory, the body is at rest at the end of every control step, so a
@@ -11,7 +11,7 @@ physics.  A changed parameter means a different file, never a stale hit.
 Validity: each primitive records the residual body speed at the end of the
 step; above ``max_residual_speed`` the cache refuses (the body still slides,
 so steps are not independent).  ``native`` friction is refused outright: its
-friction directions depend on the world heading (PHYSICS.md §1), so a
+friction directions depend on the world heading (docs/physics.md, table R), so a
 displacement measured at one heading is wrong at another, and keying on a
 continuous heading would not be exact.
 """

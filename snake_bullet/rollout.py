@@ -6,7 +6,7 @@ check, no physics), so a later backend (the primitive cache) can reuse it;
 the measured trajectory.  :func:`heading_spread` runs the same plan at several
 initial yaws and reports how much the body-frame result depends on the world
 heading: zero (to machine precision) for the ``coulomb`` model, large for
-``native`` (PHYSICS.md §1).
+``native`` (docs/physics.md#table-r-rotation-spread-over-initial-yaws).
 
 Pose convention (see ``docs/physics.md``): the head pose ``(x, y, yaw)`` is the
 centre of ``link_0`` and the direction the head points.  In the trajectory the
@@ -31,7 +31,7 @@ from snake_bullet.unit import UnitSpec
 
 #: Head actions (degrees) of the paper: ``-`` is index 0, ``+`` index 1.
 ACTIONS: tuple[int, int] = (-5, 5)
-#: Initial yaws of the heading-spread study (rad), as in PHYSICS.md §1.
+#: Initial yaws of the heading-spread study (rad): docs/physics.md, table R.
 DEFAULT_YAWS: tuple[float, ...] = (0.0, 0.5, 0.79, 1.0, 2.0, 3.0)
 #: The ±25° bouncing propagation gait: head 0 → +25 → −25 → +25 → 0 in 5° steps.
 BOUNCING_GAIT_40 = "+" * 5 + "-" * 10 + "+" * 10 + "-" * 10 + "+" * 5

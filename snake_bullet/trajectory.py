@@ -1,10 +1,13 @@
-"""The joint reference within one control step (PHYSICS.md §2).
+"""The joint reference within one control step.
 
-Commanding the new target once per step makes the motion depend on the
-integrator rate; a prescribed smooth reference, updated every substep, makes
-it converge.  The profile is a cosine ease from the old to the new target over
-``move_duration``, then a hold until the step ends, so the body comes to rest
-and each step is a rigid-motion primitive.
+A prescribed smooth reference, updated every substep, so the joint speed is set
+by ``move_duration`` rather than by the servo gains.  It is a modelling choice,
+not a condition for convergence: at our servo settings a target commanded once
+per step converges in dt as well, but is a different, faster gait
+(docs/physics.md#table-t-the-joint-reference-and-dt-convergence).  The profile
+is a cosine ease from the old to the new target over ``move_duration``, then a
+hold until the step ends, so the body comes to rest and each step is a
+rigid-motion primitive.
 """
 
 from __future__ import annotations

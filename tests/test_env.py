@@ -295,7 +295,8 @@ def test_env_replays_the_trainer_greedy_rollout(cache_dir):
 
 
 def test_full_backend_agrees_with_the_cache(cache_dir):
-    """The memo is exact up to the solver's rounding (PHYSICS.md §3): ~3e-7 m over 12 steps."""
+    """The memo is exact up to the solver's rounding (docs/cache.md#why-it-is-exact): ~3e-7 m
+    over 12 steps."""
     poses = {}
     for backend in ("cached", "full"):
         env = _env(cache_dir, backend=backend)

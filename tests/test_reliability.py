@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import shutil
 import sys
 from collections.abc import Callable
@@ -109,12 +110,13 @@ def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(
     assert "Traceback" not in err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and err.count("\n") == 1, err
-    assert lines[0].startswith(f"snake-bullet {case.argv[0]}: error: "), err
+    verb = f" {case.argv[1]}" if case.argv[0] == "cache" and "argument" in err else ""
+    assert lines[0].startswith(f"snake-bullet {case.argv[0]}{verb}: error: "), err
     assert case.expect in err, err
     assert BAD.snapshot(tmp_path) == before, "a refused command changed its folder"
     if "--out" in case.argv:
         target = case.argv[case.argv.index("--out") + 1]
-        assert (tmp_path / target).exists() == (target in before)
+        assert os.path.exists(tmp_path / target) == (target in before)  # no OSError if too long
     assert not (tmp_path / CACHE).exists() or case.needs_run
 
 

@@ -44,7 +44,8 @@ def test_coulomb_is_rotation_invariant():
 
 
 def test_native_heading_dependence_is_reported():
-    """PyBullet's anisotropicFriction depends on the world heading (PHYSICS.md §1);
+    """PyBullet's anisotropicFriction depends on the world heading
+    (docs/physics.md#table-r-rotation-spread-over-initial-yaws);
     ``heading_spread`` measures it instead of hiding it."""
     native = heading_spread(
         SHORT_UNITS, SHORT_GAIT, yaws=YAWS, physics=PhysicsConfig(friction="native")

@@ -33,7 +33,13 @@ from typing import Any
 import numpy as np
 
 from snake_bullet.errors import RunDirError
-from snake_bullet.io import atomic_write_text, read_checked_arrays, write_checked_arrays
+from snake_bullet.io import (
+    atomic_write_text,
+    check_writable_dir,
+    check_writable_file,
+    read_checked_arrays,
+    write_checked_arrays,
+)
 from training import plots
 from training.config import TrainConfig, diff_configs, load_config
 from training.metrics import rate_per, success_rate_last
@@ -81,11 +87,17 @@ class Run:
             )
         else:  # refuse now, not after the cache pre-fill, if it cannot be created
             ancestor = next(p for p in (self.dir.parent, *self.dir.parent.parents) if p.exists())
-            if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+            if not ancestor.is_dir():
                 raise RunDirError(
                     f"cannot create run directory {str(self.dir)!r}: {str(ancestor)!r} is "
-                    + ("not a directory" if not ancestor.is_dir() else "not writable")
+                    "not a directory"
                 )
+        try:  # what create() and the checkpoints will do, tried now (os.access passes root)
+            check_writable_dir(self.dir)
+        except OSError as exc:
+            raise RunDirError(
+                f"cannot write run directory {str(self.dir)!r}: {exc.strerror or exc}"
+            ) from None
         self.resume = resume
 
     @classmethod
@@ -310,8 +322,13 @@ def evaluate(
     directory: str | Path, cache_dir: str | None = None, gif: str | Path | None = None
 ) -> dict[str, Any]:
     """Reload a finished run's Q-table and rewrite its locomotion figure and summary."""
-    run = Run.open_existing(directory)
+    run = Run.open_existing(directory)  # checks the run directory is writable, too
     config = run.config
+    if gif is not None:
+        try:  # before the rollout: the GIF is written last
+            check_writable_file(gif)
+        except OSError as exc:
+            raise RunDirError(f"cannot write {str(gif)!r}: {exc.strerror or exc}") from None
     with Trainer(config, cache_dir=cache_dir) as trainer:
         run.load_checkpoint(trainer)
         if (run.dir / "qtable.npz").is_file():

@@ -33,7 +33,7 @@ import numpy as np
 
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, CorruptFileError, RunDirError, expected
-from snake_bullet.io import atomic_write_bytes, atomic_write_text
+from snake_bullet.io import atomic_write_bytes, atomic_write_text, check_writable_dir
 from training.config import TrainConfig, diff_configs
 from training.metrics import history_metrics, success_curve
 from training.task import OUTCOMES, SUCCESS
@@ -337,6 +337,12 @@ class Sweep:
         for cell in cells:
             cell.config(config)  # validates every cell before anything runs
         self.out = Path(out_dir)
+        try:  # now, not after the cache pre-fill and the first cells
+            check_writable_dir(self.out)
+        except OSError as exc:
+            raise RunDirError(
+                f"cannot write sweep directory {str(self.out)!r}: {exc.strerror or exc}"
+            ) from None
         self.config, self.cells = config, list(cells)
         self.base = base_mapping(config)
         self.digest = base_digest(config)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 
@@ -47,12 +48,38 @@ def directory(text: str) -> str:
     """A folder that may not exist yet, but is not (and does not lie under) a file."""
     path = Path(text)
     for candidate in (path, *path.parents):
-        if candidate.exists():
+        if os.path.exists(candidate):  # False, not OSError, for a name too long
             if not candidate.is_dir():
                 raise argparse.ArgumentTypeError(
                     f"expected a directory, got {text!r} ({str(candidate)!r} is a file)"
                 )
             break
+    return text
+
+
+def writable_directory(text: str) -> str:
+    """A folder the command can write into, checked now, before any expensive work."""
+    from snake_bullet.io import check_writable_dir
+
+    directory(text)
+    try:
+        check_writable_dir(text)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(
+            f"cannot write into {text!r}: {exc.strerror or exc}"
+        ) from None
+    return text
+
+
+def writable_file(text: str) -> str:
+    """A file path the command can write (atomically), checked before any expensive work."""
+    from snake_bullet.io import check_writable_file
+
+    directory(str(Path(text).parent))
+    try:
+        check_writable_file(text)
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"cannot write {text!r}: {exc.strerror or exc}") from None
     return text
 
 

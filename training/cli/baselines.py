@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from training.cli._types import int_range, nonnegative_int, positive_int
+from training.cli._types import int_range, nonnegative_int, positive_int, writable_directory
 
 
 def add_parser(subparsers: Any) -> None:
@@ -40,10 +40,13 @@ def add_parser(subparsers: Any) -> None:
         help="trials per small-N run (default 300)",
     )
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="RNG seed (default 0)")
-    parser.add_argument("--out", default="runs/baselines", help="output directory")
+    parser.add_argument(
+        "--out", default="runs/baselines", type=writable_directory, help="output directory"
+    )
     parser.add_argument("--config", help="TOML config (default: the paper's values)")
     parser.add_argument(
         "--cache-dir",
+        type=writable_directory,
         help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
     )
     parser.add_argument("--jobs", type=positive_int, help="workers for the cache pre-fill")

@@ -7,7 +7,7 @@ import os
 import sys
 from typing import Any
 
-from training.cli._types import directory, positive_int
+from training.cli._types import directory, positive_int, writable_directory
 
 
 def add_parser(sub: Any) -> None:
@@ -15,10 +15,10 @@ def add_parser(sub: Any) -> None:
     verbs = p.add_subparsers(dest="verb", required=True)
     fill = verbs.add_parser("fill", help="simulate every reachable (shape, action) primitive")
     info = verbs.add_parser("info", help="show the cache file for a configuration")
-    for q in (fill, info):
+    for q, kind in ((fill, writable_directory), (info, directory)):  # fill writes there
         q.add_argument("--config", help="TOML config (default: the paper's values)")
         q.add_argument("--units", type=positive_int, help="number of units N")
-        q.add_argument("--cache-dir", type=directory, help="cache directory")
+        q.add_argument("--cache-dir", type=kind, help="cache directory")
     fill.add_argument(
         "--jobs",
         type=positive_int,

@@ -5,19 +5,21 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from training.cli._types import directory
+from training.cli._types import writable_directory, writable_file
 
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("evaluate", help="roll out a trained run's greedy policy")
-    p.add_argument("--run", required=True, help="run directory written by 'train'")
+    p.add_argument(
+        "--run", required=True, type=writable_directory, help="run directory written by 'train'"
+    )
     p.add_argument(
         "--greedy",
         action="store_true",
         help="greedy (argmax-Q) rollout; the only mode, accepted for clarity",
     )
-    p.add_argument("--gif", help="also write an animated GIF of the rollout")
-    p.add_argument("--cache-dir", type=directory, help="primitive cache directory")
+    p.add_argument("--gif", type=writable_file, help="also write an animated GIF of the rollout")
+    p.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
     p.set_defaults(func=_run)
 
 

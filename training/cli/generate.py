@@ -8,7 +8,7 @@ from typing import Any
 
 from snake_bullet.errors import ConfigError
 from snake_bullet.generator import load_spec, urdf_text, write_urdf
-from training.cli._types import positive_float, positive_int
+from training.cli._types import positive_float, positive_int, writable_file
 
 
 def add_parser(subparsers: Any) -> None:
@@ -18,7 +18,9 @@ def add_parser(subparsers: Any) -> None:
         description="Generate the URDF of a head link plus N units (byte-stable text).",
     )
     parser.add_argument("--units", type=positive_int, required=True, help="number of units N")
-    parser.add_argument("--out", help="output file (written atomically); stdout when omitted")
+    parser.add_argument(
+        "--out", type=writable_file, help="output file (written atomically); stdout when omitted"
+    )
     parser.add_argument("--link-length", type=positive_float, help="link length (m)")
     parser.add_argument("--radius", type=positive_float, help="link radius (m)")
     parser.add_argument("--mass", type=positive_float, help="link mass (kg)")

@@ -11,7 +11,13 @@ from typing import Any
 from snake_bullet.backends import BACKENDS, choose_backend
 from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
 from snake_bullet.rollout import rollout, summarize
-from training.cli._types import directory, finite_float, positive_float, positive_int
+from training.cli._types import (
+    finite_float,
+    positive_float,
+    positive_int,
+    writable_directory,
+    writable_file,
+)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -44,9 +50,12 @@ def add_parser(subparsers: Any) -> None:
         help="cached: exact motion primitives (default with coulomb friction); "
         "full: continuous PyBullet (default with native)",
     )
-    parser.add_argument("--cache-dir", type=directory, help="primitive cache directory")
+    parser.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
     parser.add_argument(
-        "--gif", metavar="PATH", help="also write the rollout as an animated GIF (TinyRenderer)"
+        "--gif",
+        metavar="PATH",
+        type=writable_file,
+        help="also write the rollout as an animated GIF (TinyRenderer)",
     )
     parser.set_defaults(func=run)
 

@@ -8,7 +8,7 @@ import sys
 import time
 from typing import Any
 
-from training.cli._types import int_range, positive_int
+from training.cli._types import int_range, positive_int, writable_directory
 
 
 def add_parser(subparsers: Any) -> None:
@@ -35,15 +35,23 @@ def add_parser(subparsers: Any) -> None:
         "--trials", type=positive_int, help="trials per cell (default: the config's)"
     )
     parser.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
-    parser.add_argument("--out", default="runs/sweep", help="sweep directory (default runs/sweep)")
+    parser.add_argument(
+        "--out",
+        default="runs/sweep",
+        type=writable_directory,
+        help="sweep directory (default runs/sweep)",
+    )
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
     parser.add_argument("--config", help="TOML config for everything but N, p, seed, trials")
     parser.add_argument(
         "--cache-dir",
+        type=writable_directory,
         help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
     )
-    parser.add_argument("--figures", help="figure directory (default OUT/figures)")
+    parser.add_argument(
+        "--figures", type=writable_directory, help="figure directory (default OUT/figures)"
+    )
     parser.add_argument(
         "--figure-prefix", default="sweep_", help="figure file name prefix (default sweep_)"
     )

@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from snake_bullet.backends import BACKENDS
-from training.cli._types import directory, nonnegative_int, positive_int
+from training.cli._types import nonnegative_int, positive_int, writable_directory
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
@@ -18,7 +18,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
     p.add_argument(
         "--cache-dir",
-        type=directory,
+        type=writable_directory,
         help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
     )
 
@@ -55,7 +55,11 @@ def add_parser(sub: Any) -> None:
     add_common_config(p)
     p.add_argument("--trials", type=positive_int, help="number of trials")
     p.add_argument("--seed", type=nonnegative_int, help="RNG seed")
-    p.add_argument("--out", help="run directory (default runs/N<units>-p<past>-s<seed>)")
+    p.add_argument(
+        "--out",
+        type=writable_directory,
+        help="run directory (default runs/N<units>-p<past>-s<seed>)",
+    )
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     p.add_argument("--checkpoint-every", type=positive_int, help="trials between checkpoints")
     p.add_argument("--jobs", type=positive_int, help="workers for the cache pre-fill")
