@@ -138,8 +138,11 @@ def _generate(name: str, what: str, expect: str, *flags: str, files: dict | None
 
 
 def _sweep(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
-    argv = ("sweep", "--units", "2", "--past", "1", "--seeds", "1", "--trials", "5")
-    return Case(name, what, (*argv, "--cache-dir", CACHE, *flags), expect=expect, **kwargs)
+    """A tiny sweep (N=2, p=1, 1 seed, 5 trials); ``flags`` replace those defaults."""
+    given = dict(zip(flags[::2], flags[1::2], strict=True))
+    defaults = {"--units": "2", "--past": "1", "--seeds": "1", "--trials": "5"}
+    argv = [x for key, value in {**defaults, **given}.items() for x in (key, value)]
+    return Case(name, what, ("sweep", *argv, "--cache-dir", CACHE), expect=expect, **kwargs)
 
 
 #: A folder name one byte over the 255-byte limit of Linux file systems: a path no
@@ -486,7 +489,8 @@ def main_table(argv: list[str] | None = None) -> int:
             failures += not ok
             command = " ".join(["snake-bullet", *case.argv])
             rows.append(
-                f"| {case.what} | `{_cell(command)}` | {code}{'' if ok else ' **FAIL**'} "
+                f"| {case.what} | `{_cell(command)}` | {code}"
+                f"{'' if ok else f' **FAIL** ({times[-1][0]:.2f} CPU-s)'} "
                 f"| `{_cell(err.strip())}` |"
             )
     print("\n".join(rows))

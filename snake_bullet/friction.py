@@ -5,8 +5,8 @@ contact carries no friction, and every substep each link gets a force in its
 *own* tangential/lateral frame.  Per axis it is the force that would cancel
 that velocity component within ``coulomb_time_constant``, clipped to
 ±μ·m·g (a smooth ``tanh`` law is too stiff for an explicit force at these substeps:
-the derivation is in docs/physics.md#why-a-capped-viscous-law-not-tanh).  It depends only on link-frame quantities, so the
-motion is exactly rotation invariant.
+the derivation is in docs/physics.md#why-a-capped-viscous-law-not-tanh).  It
+depends only on link-frame quantities, so the motion is exactly rotation invariant.
 
 ``native`` is PyBullet's ``anisotropicFriction``; its friction directions come
 from the contact normal alone, so the result depends on the world heading.

@@ -3,8 +3,9 @@
 Defaults come from the convergence study in ``docs/physics.md``: the
 rotation-invariant ``coulomb`` friction at μ_t/μ_l = 0.2/20 (ratio 100: at ratio 10 the
 paper's task is never learned, docs/physics.md#ratio-10-is-not-learned; the
-coefficients are scaled up so the body comes to rest within each step), 240 Hz, 20 solver iterations,
-and a 0.3 s cosine move followed by a 0.2 s hold in each 0.5 s control step.
+coefficients are scaled up so the body comes to rest within each step), 240 Hz,
+20 solver iterations, and a 0.3 s cosine move followed by a 0.2 s hold in each
+0.5 s control step.
 """
 
 from __future__ import annotations

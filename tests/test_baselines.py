@@ -4,12 +4,14 @@ learner and the designed gait; the CLI writes its table."""
 from __future__ import annotations
 
 import csv
+import math
 from itertools import permutations
 from pathlib import Path
 
 import pytest
 
 from snake_bullet.errors import ConfigError
+from snake_bullet.rollout import cached_rollout
 from training.baselines import (
     COLUMNS,
     DesignedGait,
@@ -42,10 +44,18 @@ def _config(units: int = 2, trials: int = 5, **extra: object):
     )
 
 
-def _check_row(row: dict, method: str, trials: int) -> None:
+def _check_row(row: dict, method: str, trials: int, successes: int | None = None) -> None:
+    """The row's success rate is its success count over its trials, the count taken
+    from the row's own outcome tally unless given. Mutation tried:
+    ``success_rate = 1 - wins.mean()`` in ``_learning_columns``."""
     assert set(row) == set(COLUMNS)
     assert row["method"] == method and row["units"] == 2 and row["trials"] == trials
-    assert 0.0 <= row["success_rate"] <= 1.0
+    if successes is None:
+        tally = row["note"].split("outcomes: ")[1]
+        counts = {name: int(n) for name, n in (item.split(" ") for item in tally.split(", "))}
+        assert sum(counts.values()) == trials
+        successes = counts.get("success", 0)
+    assert row["success_rate"] == successes / trials
     assert row["wall_s"] >= 0
 
 
@@ -58,7 +68,7 @@ def test_proposed_and_random_run_a_few_trials(cache: str) -> None:
 
 def test_designed_gait_runs(cache: str) -> None:
     row, grid = run_designed_gait(_config(), cache, grid=[GaitParams(10, 0.0, 0)])
-    _check_row(row, "designed_gait", 1)
+    _check_row(row, "designed_gait", 1, successes=int(grid[0]["outcome"] == "success"))
     assert len(grid) == 1 and grid[0]["amplitude_deg"] == 10 and grid[0]["steps"] >= 1
 
 
@@ -142,4 +152,10 @@ def test_periodic_gait_speeds_are_sorted_balanced_patterns(cache: str) -> None:
     balanced = {"-+", "+-"} | {"".join(p) for p in permutations("--++")}
     assert len(best) == 8 and {b["pattern"] for b in best} == balanced
     speeds = [b["speed_m_per_step"] for b in best]
-    assert speeds == sorted(speeds, reverse=True) and all(v >= 0 for v in speeds)
+    assert speeds == sorted(speeds, reverse=True)
+    # Each speed is the head's displacement over the second half of the 8 steps, divided
+    # by 4: recomputed here from an independent cached rollout of the repeated pattern.
+    # Mutation tried: measuring from the start instead of the half (``half = (0, 0)``).
+    for entry in best:
+        head = cached_rollout(2, (entry["pattern"] * 8)[:8], cache_dir=cache)["head"]
+        assert entry["speed_m_per_step"] == math.dist(head[8][:2], head[4][:2]) / 4

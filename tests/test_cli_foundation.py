@@ -192,3 +192,39 @@ def test_rollout_limit_error_names_the_limit(capfd):
     # A string that starts with '-' needs the '=' form, or argparse takes it for an option.
     _, _, err = run_cli(capfd, "rollout", "--units", "2", "--actions=-----+------")
     assert err.endswith("action 8 ('-') would take joint 1 to -30°, beyond the ±25° limit\n")
+
+
+# -- cache info --------------------------------------------------------------------------
+def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
+    """``cache info`` names the file the config resolves to and counts its entries
+    against the reachable primitives: none before ``cache fill``, all after, and it
+    writes nothing. Mutation tried: printing ``len(pairs)`` as the entry count fails
+    the first check."""
+    from snake_bullet.backends import reachable_pairs
+    from snake_bullet.primitives import PrimitiveCache
+    from training.config import load_config
+    from training.task import make_graph
+
+    cache_dir = tmp_path / "cache"
+    config = load_config(**{"robot.units": 2})
+    path = PrimitiveCache(config.robot.unit_spec(), 2, config.physics, cache_dir, notify=print).path
+    reachable = len(reachable_pairs(make_graph(config)))
+    argv = ("cache", "info", "--units", "2", "--cache-dir", str(cache_dir))
+
+    code, out, err = run_cli(capfd, *argv)
+    assert (code, err) == (0, "")
+    assert out == (
+        f"cache file: {path}\nentries: 0 of {reachable} reachable\nmax residual speed: "
+        f"{0.0:.2e} m/s\n"
+    )
+    assert not cache_dir.exists()
+
+    assert run_cli(capfd, "cache", "fill", *argv[2:], "--jobs", "1")[0] == 0
+    filled = PrimitiveCache(config.robot.unit_spec(), 2, config.physics, cache_dir)
+    code, out, err = run_cli(capfd, *argv)
+    assert (code, err) == (0, "")
+    assert out == (
+        f"cache file: {path}\nentries: {reachable} of {reachable} reachable\n"
+        f"max residual speed: {filled.max_residual():.2e} m/s\n"
+    )
+    assert 0 < filled.max_residual() < filled.max_residual_speed

@@ -69,7 +69,7 @@ class _Recorder:
 class _Client:
     _client = 0
 
-    def changeDynamics(self, *args: Any, **kwargs: Any) -> None:  # noqa: N802 (pybullet name)
+    def changeDynamics(self, *args: Any, **kwargs: Any) -> None:
         return None
 
 

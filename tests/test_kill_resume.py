@@ -3,8 +3,7 @@
 A real ``python -m training.cli train`` process (N=3, p=2, 3000 trials, a
 checkpoint every 100, the cached backend on a pre-filled cache, so the run is
 fast and deterministic) is started, signalled at a random moment drawn from a
-seeded generator, uniform in [0.3, 0.9] x the wall time of the same run left
-alone, and then resumed with ``--resume`` until it finishes.  The result must
+seeded generator (below), and then resumed with ``--resume`` until it finishes.  The result must
 equal the uninterrupted run: ``history.csv`` byte for byte, the Q-table
 (``QTable.equals``), the final checkpoint's arrays and RNG state, and the
 summary apart from its wall time.
@@ -16,7 +15,16 @@ checkpoint on disk must be the newest one written (at least the last one seen,
 at most one interval later) with as many history rows as trials, so the resume
 recomputes at most one interval.
 
-SIGKILL is repeated three times with different kill times.  SIGINT is sent once,
+SIGKILL is repeated three times: each time once a checkpoint past a trial count
+drawn uniform in [0.3, 0.9] x the trials is seen, plus a drawn part (uniform in
+[0, 1)) of one checkpoint interval of the uninterrupted run, so it lands in the
+trial loop at a random phase against the checkpoint writes.  Each must have been
+killed (exit -9) and resumed exactly once from a checkpoint past its drawn count:
+the test used to pass when every kill came after the run had finished (the old
+"at least one scenario resumed" check was always met by the SIGINT run).  Mutation
+tried: a drawn trial count past the end (``TRIALS + 1``), so the run finishes
+unkilled, fails the exit-code check.
+SIGINT is sent once,
 in the trial loop: as soon as the checkpoints pass a trial count drawn uniform in
 [0.3, 0.9] x the trials (a time would often land after the loop, the loop being
 fast); it must give exit code 130, one message naming ``--resume``, and a
@@ -76,7 +84,8 @@ class Scenario:
     signal: int
     delay: float
     out: Path
-    #: Signal once a checkpoint with at least this many trials is seen (else by time).
+    #: Signal ``delay`` s after a checkpoint with at least this many trials is first
+    #: seen (None: ``delay`` s after the start).
     at_trials: int | None = None
     #: (seconds since start, trials_done) of every checkpoint read while it ran.
     seen: list[tuple[float, int]] = field(default_factory=list)
@@ -156,8 +165,9 @@ def _interrupt(scenario: Scenario, setup: dict) -> Scenario:
                         scenario.seen.append((elapsed, meta["trials_done"]))
                 if scenario.at_trials is None:
                     due = elapsed >= scenario.delay
-                else:
-                    due = any(t >= scenario.at_trials for _, t in scenario.seen)
+                else:  # ``delay`` s after a checkpoint past ``at_trials`` was first seen
+                    reached = next((s for s, t in scenario.seen if t >= scenario.at_trials), None)
+                    due = reached is not None and elapsed >= reached + scenario.delay
                 if due:
                     proc.send_signal(scenario.signal)
                     break
@@ -216,18 +226,22 @@ def _check_checkpoints(scenario: Scenario) -> None:
 def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
     rng = np.random.Generator(np.random.PCG64(KILL_SEED))
     wall = float(setup["wall"])
-    delays = rng.uniform(0.3, 0.9, size=REPEATS) * wall
+    # SIGKILL: past a drawn trial count, then a drawn part of one checkpoint interval
+    # (the uninterrupted run's time per interval), so the kill lands in the trial loop
+    # at a random phase against the checkpoint writes, and always before the end.
+    kill_at = (rng.uniform(0.3, 0.9, size=REPEATS) * TRIALS).astype(int)
+    delays = rng.uniform(0.0, 1.0, size=REPEATS) * wall * EVERY / TRIALS
     at_trials = int(rng.uniform(0.3, 0.9) * TRIALS)
     scenarios = [
-        Scenario(signal.SIGKILL, float(d), setup["root"] / f"kill{i}")
-        for i, d in enumerate(delays[:REPEATS])
+        Scenario(signal.SIGKILL, float(d), setup["root"] / f"kill{i}", at_trials=int(n))
+        for i, (n, d) in enumerate(zip(kill_at, delays, strict=True))
     ] + [Scenario(signal.SIGINT, 0.0, setup["root"] / "sigint", at_trials=at_trials)]
     with ThreadPoolExecutor(max_workers=2) as pool:
         done = list(pool.map(lambda s: _interrupt(s, setup), scenarios))
     report = [f"uninterrupted: {wall:.2f}s"]
     for scenario in done:
         last = scenario.seen[-1][1] if scenario.seen else None
-        moment = f"{scenario.delay:.2f}s" if scenario.at_trials is None else f"{at_trials} trials"
+        moment = f"{scenario.at_trials} trials + {scenario.delay:.3f}s"
         report.append(
             f"{signal.Signals(scenario.signal).name} at {moment}: exit {scenario.code}, "
             f"checkpoint {scenario.on_disk}, resumes {scenario.resumes}, "
@@ -236,7 +250,11 @@ def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
         _check_checkpoints(scenario)
         _same_run(scenario.out, setup["baseline"])
         if scenario.signal == signal.SIGKILL:
-            assert scenario.code == -signal.SIGKILL or scenario.code == 0
+            # Killed in the loop and resumed once from a checkpoint past the drawn count
+            # (a run that had finished, or had no checkpoint yet, would prove nothing).
+            assert scenario.code == -signal.SIGKILL, report[-1]
+            assert scenario.resumes == 1, report[-1]
+            assert scenario.on_disk is not None and scenario.on_disk >= scenario.at_trials
         else:
             assert scenario.code == 130, scenario.stderr
             assert "Traceback" not in scenario.stderr
@@ -247,8 +265,6 @@ def test_kill_and_sigint_at_random_moments_resume_to_the_same_run(setup):
             assert f"after {scenario.on_disk} trials" in stopped[0], stopped[0]
             assert at_trials <= scenario.on_disk < TRIALS
     print("\n".join(report))
-    # At least one repetition must actually have been resumed from a checkpoint.
-    assert any(s.resumes for s in done), report
 
 
 # -- the sweep -----------------------------------------------------------------------------

@@ -129,16 +129,17 @@ CLAIM = [(n, p) for n in range(2, 10) for p in range(n + 2)]
 
 @pytest.mark.parametrize(("units", "past"), CLAIM)
 def test_paper_prediction_exact_head_angle(units: int, past: int) -> None:
-    """Markov iff P >= N-1 when the head angle is observed exactly (1° regions)."""
+    """Markov iff P >= N-1 when the head angle is observed exactly, straight start.
+
+    1° regions are the exact angle, and so are the paper's 5° regions (no wider than
+    the action step): the two give the same counts, not just the same verdict.
+    Mutation tried: 5° regions binned with histogram edges (20° and 25° in one closed
+    top region, see the next test) fails all 60 cases.
+    """
     result = markov_check(units, past, angle_bin_deg=1)
     assert (result["aliased_observations"] == 0) == (past >= units - 1)
-
-
-@pytest.mark.parametrize(("units", "past"), CLAIM)
-def test_paper_prediction_5deg_bins(units: int, past: int) -> None:
-    """The prediction as stated: 5° (exact head angle), straight start, Markov iff P >= N-1."""
-    result = markov_check(units, past, angle_bin_deg=5)
-    assert (result["aliased_observations"] == 0) == (past >= units - 1)
+    five = markov_check(units, past, angle_bin_deg=5)
+    assert {**five, "angle_bin_deg": 1} == result
 
 
 def test_histogram_5deg_edges_would_alias_the_top_region() -> None:
@@ -155,9 +156,24 @@ def test_histogram_5deg_edges_would_alias_the_top_region() -> None:
     assert aliased and all(heads == {20, 25} for heads in aliased)
 
 
-def test_straight_large_n_stays_fast() -> None:
-    assert markov_check(12, 11, angle_bin_deg=1)["aliased_observations"] == 0
-    assert markov_check(12, 10, angle_bin_deg=1)["aliased_observations"] > 0
+def test_large_n_runs_on_the_vectorised_engine(monkeypatch) -> None:
+    """N = 12 is counted by the numpy engine alone (the per-pair Python reference would
+    take minutes), and the prediction holds there too: at P = N-1 every observation
+    has one state, so there are as many observations as (state, history) pairs; at
+    P = N-2 there are fewer. Mutation tried: ``_count_numpy`` returning None above
+    N = 10 (the Python fallback) fails on the patched fallback."""
+    import training.markov as markov
+
+    def no_fallback(*args: object) -> None:
+        raise AssertionError("fell back to the per-pair Python engine")
+
+    monkeypatch.setattr(markov, "_count_python", no_fallback)
+    markov_ok = markov_details(12, 11, angle_bin_deg=1)
+    assert markov_ok["aliased_observations"] == 0
+    assert markov_ok["observations"] == markov_ok["state_history_pairs"]
+    aliased = markov_details(12, 10, angle_bin_deg=1)
+    assert aliased["aliased_observations"] > 0
+    assert aliased["observations"] < aliased["state_history_pairs"]
 
 
 def test_random_start_breaks_markov_even_with_long_history() -> None:
@@ -179,10 +195,18 @@ def test_cli_json(main, capsys: pytest.CaptureFixture[str]) -> None:
     assert out.count("\n") == 1
 
 
-def test_cli_human(main, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["markov-check", "--units", "4", "--past", "3", "--angle-bin", "1"]) == 0
-    out = capsys.readouterr().out
-    assert "0 aliased" in out and "Markov" in out
+@pytest.mark.parametrize(("past", "verdict"), [(3, "Markov (no aliasing)"), (1, "NOT Markov")])
+def test_cli_human(main, capsys: pytest.CaptureFixture[str], past: int, verdict: str) -> None:
+    """The whole line, not substrings ("0 aliased" is in "10 aliased", "Markov" in "NOT
+    Markov"). Mutation tried: the verdict's condition ``aliased == 0`` as ``aliased < 25``
+    fails the P = 1 case (20 aliased observations)."""
+    assert main(["markov-check", "--units", "4", "--past", str(past), "--angle-bin", "1"]) == 0
+    r = markov_check(4, past, angle_bin_deg=1)
+    assert capsys.readouterr().out == (
+        f"N=4 P={past} angle bin 1° (straight start): {r['observations']} observations, "
+        f"{r['aliased_observations']} aliased, at most {r['max_shapes_per_observation']} "
+        f"states per observation — {verdict}\n"
+    )
 
 
 def test_cli_random_seed(main, capsys: pytest.CaptureFixture[str]) -> None:

@@ -17,9 +17,10 @@ from snake_bullet.backends import CachedBackend, FullBackend, make_backend, reac
 from snake_bullet.errors import CacheError
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import compose
-from snake_bullet.primitives import PrimitiveCache, fill, physics_key
+from snake_bullet.primitives import PrimitiveCache, fill, physics_key, simulate_primitive
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
+from snake_bullet.world import World
 
 ACTIONS, LIMIT = (-5, 5), 25
 PHYSICS = PhysicsConfig()
@@ -279,9 +280,17 @@ def test_cached_matches_full_every_step(spec, tmp_path, initial, start, pattern)
             assert math.hypot(x - composed[0], y - composed[1]) < 0.01
             assert abs(math.degrees(math.remainder(yaw - composed[2], math.tau))) < 1.0
         assert travelled > 0.01  # it moved, so the comparison means something
-        assert cached.transition(graph.root, actions[0]) == cached.transition(
-            graph.root, actions[0]
-        )
+        # The memo holds the primitive simulated from rest, bit for bit (the 1 cm bound
+        # above is loose), and serves it again without simulating. Mutation tried:
+        # PrimitiveCache.get rounding dyaw to float32 passes the loop, fails here.
+        first, succ = actions[0], graph.successors(graph.root)[actions[0]]
+        shapes = graph.states[graph.root].angles, graph.states[succ].angles
+        with World(3, spec, PHYSICS) as world:
+            fresh = simulate_primitive(world, *shapes)
+        assert cached.transition(graph.root, first) == fresh[:3]
+        misses = cached.cache.misses
+        assert cached.transition(graph.root, first) == fresh[:3]
+        assert cached.cache.misses == misses
     finally:
         full.close()
         cached.close()

@@ -422,3 +422,21 @@ def test_a_corrupted_cache_is_reported_and_rebuilt_identically(
     assert (tmp_path / RUN / "history.csv").read_bytes() == (
         prepared / RUN / "history.csv"
     ).read_bytes()
+
+
+# -- 4. exit code 2 from a real process ----------------------------------------------------
+@pytest.mark.parametrize("name", ["units-0", "hz-huge", "out-proc", "sweep-units-0"])
+def test_a_real_process_exits_2_with_one_line(name: str, tmp_path: Path):
+    """The exit code a shell sees, not ``main()``'s return value: a usage error
+    (argparse), a config error, an unwritable --out and a sweep error, each run as
+    ``python -m training.cli``. Mutation tried: ``training/cli/__main__.py`` calling
+    ``main()`` without ``sys.exit`` (every in-process test still passes; here the
+    config and sweep errors exit 0: only argparse's own exit survives it)."""
+    case = next(c for c in BAD.CASES if c.name == name)
+    BAD.set_up(case, tmp_path, None)
+    before = BAD.snapshot(tmp_path)
+    code, out, err = BAD.run_process(case, tmp_path)
+    assert code == 2, err
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith(f"snake-bullet {case.argv[0]}: error: ") and case.expect in err, err
+    assert BAD.snapshot(tmp_path) == before

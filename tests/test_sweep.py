@@ -99,7 +99,11 @@ def test_a_failing_cell_keeps_the_others_and_is_reported(tmp_path: Path, monkeyp
 
 
 def test_results_csv_columns_and_values(tiny) -> None:
-    out, _, _ = tiny
+    """Each row's metrics are those of the same cell trained again on its own. Mutation
+    tried: ``success_rate_last10`` as ``1 - rate`` in ``history_metrics``."""
+    from training.trainer import Trainer, tail_length
+
+    out, cache, _ = tiny
     with (out / "results.csv").open(newline="") as handle:
         reader = csv.reader(handle)
         header = next(reader)
@@ -109,8 +113,15 @@ def test_results_csv_columns_and_values(tiny) -> None:
     for row in read_results(out / "results.csv"):
         assert (row["units"], row["seed"], row["trials"]) == (2, 0, 30)
         assert row["window"] == learning_window(30) == 6
-        assert 0.0 <= row["success_rate_last10"] <= 1.0
-        assert row["greedy_steps"] == "fails" or isinstance(row["greedy_steps"], int)
+        cell = Cell(row["units"], row["past"], row["seed"], row["trials"])
+        with Trainer(cell.config(load_config()), cache_dir=str(cache)) as trainer:
+            trainer.learn()
+            tail = trainer.history.successes()[-tail_length(30, 0.1) :]
+            greedy = trainer.greedy_rollout()
+        assert row["success_rate_last10"] == float(np.mean(tail))
+        assert row["greedy_outcome"] == greedy["outcome"]
+        success = greedy["outcome"] == "success"
+        assert row["greedy_steps"] == (greedy["steps"] if success else "fails")
         assert row["cache_misses"] == 0  # the pre-fill covered every reachable primitive
         assert row["states_visited"] >= 1 and row["wall_s"] > 0
     record = json.loads((out / "cells" / "N2-p0-s0-t30.json").read_text())

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import csv
 import json
+from collections import Counter
 
 import pytest
 
 from training.cli import main
+from training.config import load_config
 from training.qtable import QTable
+from training.task import OUTCOMES
+from training.trainer import Trainer
 
 TINY = ["--units", "3", "--past", "2", "--trials", "40", "--checkpoint-every", "10"]
 
@@ -35,23 +39,24 @@ def test_train_writes_the_documented_run_directory(tmp_path, cache, capsys) -> N
         rows = list(csv.DictReader(handle))
     assert list(rows[0]) == ["trial", "outcome", "steps", "return"]
     assert [int(r["trial"]) for r in rows] == list(range(1, 41))
-    assert {r["outcome"] for r in rows} <= {
-        "success",
-        "penalty_direction",
-        "penalty_joint",
-        "timeout",
-    }
     summary = json.loads((out / "summary.json").read_text())
     assert summary["trials"] == 40
+    tally = Counter(r["outcome"] for r in rows)
+    assert summary["outcomes"] == {name: tally[name] for name in OUTCOMES}
     successes = sum(r["outcome"] == "success" for r in rows[-4:])
     assert summary["success_rate_last_10pct"] == successes / 4
-    assert summary["greedy"]["outcome"] in {
-        "success",
-        "penalty_direction",
-        "penalty_joint",
-        "timeout",
+    # The greedy result is that of the saved Q-table, rolled out again here. Mutation
+    # tried: write_evaluation reporting ``greedy["steps"] + 1``.
+    qtable = QTable.load(out / "qtable.npz")
+    assert qtable.n_states == summary["qtable"]["states"]
+    with Trainer(load_config(out / "config.toml"), cache_dir=cache) as trainer:
+        trainer.qtable = qtable
+        greedy = trainer.greedy_rollout()
+    assert summary["greedy"] == {
+        "outcome": greedy["outcome"],
+        "steps": greedy["steps"],
+        "final_distance_m": round(greedy["final_distance"], 4),
     }
-    assert QTable.load(out / "qtable.npz").n_states == summary["qtable"]["states"]
     assert "40 trials" in capsys.readouterr().out
 
 

@@ -1,10 +1,11 @@
 """The paper's head-only state (§5) as one integer index.
 
 State = (distance bin, goal-direction bin, head-angle bin, action history).
-Edge convention (docs/physics.md#bin-edges-and-the-commanded-angle): bins are ``[e_i, e_{i+1})`` except the last,
-which is closed ``[e_{k-1}, e_k]``; anything outside (or NaN) is the "else"
-region, the last index.  The head angle binned is the *commanded* angle, which
-is exact on the 5° grid, so measured tracking noise cannot flicker across an edge.
+Edge convention (docs/physics.md#bin-edges-and-the-commanded-angle): bins are
+``[e_i, e_{i+1})`` except the last, which is closed ``[e_{k-1}, e_k]``; anything
+outside (or NaN) is the "else" region, the last index.  The head angle binned is
+the *commanded* angle, which is exact on the 5° grid, so measured tracking noise
+cannot flicker across an edge.
 
 The history holds the last ``p`` action indices, newest first.  At the start of
 a trial it is empty and grows to length ``p``; a history of length ``k < p`` is
