@@ -207,7 +207,7 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
 
     cache_dir = tmp_path / "cache"
     config = load_config(**{"robot.units": 2})
-    path = PrimitiveCache(config.robot.unit_spec(), 2, config.physics, cache_dir, notify=print).path
+    path = PrimitiveCache(config.robot.spec, 2, config.physics, cache_dir, notify=print).path
     reachable = len(reachable_pairs(make_graph(config)))
     argv = ("cache", "info", "--units", "2", "--cache-dir", str(cache_dir))
 
@@ -220,7 +220,7 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
     assert not cache_dir.exists()
 
     assert run_cli(capfd, "cache", "fill", *argv[2:], "--jobs", "1")[0] == 0
-    filled = PrimitiveCache(config.robot.unit_spec(), 2, config.physics, cache_dir)
+    filled = PrimitiveCache(config.robot.spec, 2, config.physics, cache_dir)
     code, out, err = run_cli(capfd, *argv)
     assert (code, err) == (0, "")
     assert out == (

@@ -101,7 +101,8 @@ def test_a_failing_cell_keeps_the_others_and_is_reported(tmp_path: Path, monkeyp
 def test_results_csv_columns_and_values(tiny) -> None:
     """Each row's metrics are those of the same cell trained again on its own. Mutation
     tried: ``success_rate_last10`` as ``1 - rate`` in ``history_metrics``."""
-    from training.trainer import Trainer, tail_length
+    from training.metrics import tail_length
+    from training.trainer import Trainer
 
     out, cache, _ = tiny
     with (out / "results.csv").open(newline="") as handle:
@@ -118,7 +119,7 @@ def test_results_csv_columns_and_values(tiny) -> None:
             trainer.learn()
             tail = trainer.history.successes()[-tail_length(30, 0.1) :]
             greedy = trainer.greedy_rollout()
-        assert row["success_rate_last10"] == float(np.mean(tail))
+        assert row["success_rate_last10"] == float(tail.mean())
         assert row["greedy_outcome"] == greedy["outcome"]
         success = greedy["outcome"] == "success"
         assert row["greedy_steps"] == (greedy["steps"] if success else "fails")
