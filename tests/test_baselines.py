@@ -14,11 +14,7 @@ from snake_bullet.errors import ConfigError
 from snake_bullet.rollout import cached_rollout
 from training.baselines import (
     COLUMNS,
-    DesignedGait,
-    GaitParams,
-    WholeBodyLearner,
     baselines_markdown,
-    periodic_gait_speeds,
     run_designed_gait,
     run_proposed,
     run_random,
@@ -27,8 +23,10 @@ from training.baselines import (
 )
 from training.cli import main
 from training.config import load_config
+from training.gait import DesignedGait, GaitParams, periodic_gait_speeds
 from training.spaces import space_sizes
 from training.sweep import prefill
+from training.whole_body import WholeBodyLearner
 
 
 @pytest.fixture(scope="module")

@@ -103,6 +103,9 @@ def test_history_codes_are_a_bijection(actions, past):
 
 @pytest.mark.parametrize(("actions", "past"), [(2, 0), (2, 1), (2, 3), (3, 2)])
 def test_history_keeps_the_last_p_actions(actions, past):
+    """``decode`` (oldest first) and ``recent`` (newest first, the env's slots and the
+    Markov check's digits) read the same pushed actions.  Mutation tried: ``recent``
+    returning the digits oldest first fails for every p >= 2."""
     rng = np.random.default_rng(7)
     codec = HistoryCodec(actions, past)
     seq = rng.integers(0, actions, size=40).tolist()
@@ -112,6 +115,8 @@ def test_history_keeps_the_last_p_actions(actions, past):
         assert hl == min(t, past)
         kept = tuple(seq[max(0, t - past) : t]) if past else ()
         assert codec.decode(codec.code(hl, hv)) == kept  # oldest first
+        assert codec.recent(hl, hv) == tuple(reversed(kept))
+        assert hv < codec.modulus
 
 
 def test_history_p0_is_a_single_code():

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from fakes import learner_config, steering_trainer
 
-from training.baselines import TrialLog, _learning_columns
+from training.baselines import _learning_columns
 from training.metrics import (
+    History,
     first_reaching,
     history_metrics,
     learning_window,
@@ -53,9 +54,9 @@ def test_run_sweep_and_baselines_agree_on_the_last_ten_percent(tmp_path: Path, t
     assert success_rate_last(outcome) == expected
     assert history_metrics(outcome, [7] * trials)["success_rate_last10"] == expected
 
-    log = TrialLog()
+    log = History()
     for o in outcome:
-        log.add(o, 7)
+        log.add(o, 7, 0.0)
     assert _learning_columns(log)["success_rate_last10"] == expected
 
     config = learner_config(**{"learning.trials": trials})

@@ -61,3 +61,24 @@ def test_importers_share_the_one_definition() -> None:
 
     assert snake_bullet.world.Pose is snake_bullet.poses.Pose
     assert training.config.BACKENDS is backends.BACKENDS
+
+
+#: The task's reward rules, read only by their home, the config that validates them, and
+#: the trainer's fast path (inlined, or compiled in ``training/kernel.py``), which
+#: ``tests/test_trainer.py`` replays through :class:`training.task.ReachTask`.
+RULES = {"direction_limit_deg", "reward_goal", "penalty_direction", "penalty_joint"}
+RULE_READERS = {"training/task.py", "training/config.py", "training/trainer.py"}
+RULE_READERS |= {"training/kernel.py"}
+
+
+def test_only_the_task_reads_the_reward_rules() -> None:
+    """Mutation tried: the whole-body learner judging its moves inline again
+    (``if abs(direction) > task.direction_limit_deg: ...`` in ``training/whole_body.py``,
+    the third copy this replaced) fails here."""
+    readers = set()
+    for path in sorted(ROOT.glob("training/**/*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Attribute) and node.attr in RULES:
+                readers.add(str(path.relative_to(ROOT)))
+    assert readers <= RULE_READERS
+    assert "training/task.py" in readers

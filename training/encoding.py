@@ -21,6 +21,7 @@ import math
 from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 from training.config import EncodingConfig
 from training.hypot import hypot
@@ -42,7 +43,7 @@ class HistoryCodec:
     actions: int
     past: int
 
-    @property
+    @cached_property
     def offsets(self) -> tuple[int, ...]:
         return tuple((self.actions**k - 1) // (self.actions - 1) for k in range(self.past + 1))
 
@@ -54,20 +55,28 @@ class HistoryCodec:
         """Append the newest action: returns the new ``(length, value)``."""
         if length < self.past:
             return length + 1, value * self.actions + action
-        return length, (value * self.actions + action) % self.actions**self.past
+        return length, (value * self.actions + action) % self.modulus
 
     def code(self, length: int, value: int) -> int:
         return self.offsets[length] + value
 
-    def decode(self, code: int) -> tuple[int, ...]:
-        """The history as action indices, oldest first (for tests and inspection)."""
-        length = max(k for k, off in enumerate(self.offsets) if off <= code)
-        value = code - self.offsets[length]
+    @property
+    def modulus(self) -> int:
+        """``A^p``: a full history's value is taken modulo this when an action is pushed."""
+        return self.actions**self.past
+
+    def recent(self, length: int, value: int) -> tuple[int, ...]:
+        """The history's actions newest first (the value's base-A digits, least first)."""
         digits = []
         for _ in range(length):
             value, digit = divmod(value, self.actions)
             digits.append(digit)
-        return tuple(reversed(digits))
+        return tuple(digits)
+
+    def decode(self, code: int) -> tuple[int, ...]:
+        """The history as action indices, oldest first (for tests and inspection)."""
+        length = max(k for k, off in enumerate(self.offsets) if off <= code)
+        return tuple(reversed(self.recent(length, code - self.offsets[length])))
 
 
 class StateEncoder:

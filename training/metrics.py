@@ -4,20 +4,21 @@ A run's ``summary.json``, a sweep's ``results.csv`` rows and the baselines table
 all report the success rate over the last 10% of trials; :func:`tail_length`
 says how many trials that is and :func:`success_rate_last` computes it, so the
 three cannot disagree (they once did: floor against ceil for trial counts not
-divisible by 10).  Histories are plain sequences of outcome codes
-(:data:`training.task.OUTCOMES`) and step counts.
+divisible by 10).  The metrics take plain sequences of outcome codes
+(:data:`training.task.OUTCOMES`) and step counts, such as a :class:`History`'s.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from snake_bullet.errors import ConfigError, expected
-from training.task import SUCCESS
+from training.task import OUTCOMES, SUCCESS
 
 #: "The last 10%": the fraction of trials every tail metric covers.
 TAIL_FRACTION = 0.1
@@ -25,6 +26,41 @@ TAIL_FRACTION = 0.1
 MAX_WINDOW = 1000
 #: Learning-curve points stored per sweep cell (success fraction per block of trials).
 CURVE_POINTS = 100
+
+
+@dataclass
+class History:
+    """One row per trial: outcome code, steps taken, return."""
+
+    outcome: list[int] = field(default_factory=list)
+    steps: list[int] = field(default_factory=list)
+    returns: list[float] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.outcome)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "outcome": np.array(self.outcome, dtype=np.int8),
+            "steps": np.array(self.steps, dtype=np.int32),
+            "returns": np.array(self.returns, dtype=np.float64),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> History:
+        return cls(
+            arrays["outcome"].astype(int).tolist(),
+            arrays["steps"].astype(int).tolist(),
+            arrays["returns"].astype(float).tolist(),
+        )
+
+    def add(self, outcome: int, steps: int, ret: float) -> None:
+        self.outcome.append(outcome)
+        self.steps.append(steps)
+        self.returns.append(ret)
+
+    def successes(self) -> np.ndarray:
+        return successes(self.outcome)
 
 
 def tail_length(trials: int, fraction: float = TAIL_FRACTION) -> int:
@@ -35,6 +71,12 @@ def tail_length(trials: int, fraction: float = TAIL_FRACTION) -> int:
 def successes(outcome: Sequence[int] | np.ndarray) -> np.ndarray:
     """Boolean array: which trials reached the goal."""
     return np.asarray(outcome) == SUCCESS
+
+
+def outcome_counts(outcome: Sequence[int] | np.ndarray) -> dict[str, int]:
+    """How many trials ended in each outcome, every outcome named (zeros included)."""
+    counts = np.bincount(np.asarray(outcome, dtype=np.int64), minlength=len(OUTCOMES))
+    return dict(zip(OUTCOMES, counts.tolist(), strict=True))
 
 
 def success_rate_last(outcome: Sequence[int] | np.ndarray) -> float:

@@ -30,8 +30,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from snake_bullet.errors import RunDirError
 from snake_bullet.io import (
     atomic_write_text,
@@ -42,7 +40,7 @@ from snake_bullet.io import (
 )
 from training import plots
 from training.config import TrainConfig, diff_configs, load_config
-from training.metrics import rate_per, success_rate_last
+from training.metrics import outcome_counts, rate_per, success_rate_last
 from training.qtable import QTable
 from training.task import OUTCOMES, SUCCESS
 from training.trainer import History, Trainer
@@ -191,14 +189,13 @@ class Run:
             f"greedy policy, N={cfg.robot.units}, p={cfg.encoding.past}",
         )
         history = trainer.history
-        outcomes = np.bincount(np.asarray(history.outcome, dtype=int), minlength=4)
         summary = {
             "trials": len(history),
             "success_rate_last_10pct": success_rate_last(history.outcome),
             "success_rate_per_1000": [
                 {"trials": t, "rate": r} for t, r in rate_per(history.outcome)
             ],
-            "outcomes": {name: int(outcomes[i]) for i, name in enumerate(OUTCOMES)},
+            "outcomes": outcome_counts(history.outcome),
             "agent_steps": int(sum(history.steps)),
             "greedy": {
                 "outcome": greedy["outcome"],

@@ -35,7 +35,7 @@ from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, CorruptFileError, RunDirError, expected
 from snake_bullet.io import atomic_write_bytes, atomic_write_text, check_writable_dir
 from training.config import TrainConfig, diff_configs
-from training.metrics import history_metrics, success_curve
+from training.metrics import history_metrics, outcome_counts, success_curve
 from training.task import OUTCOMES, SUCCESS
 
 FORMAT = "snake-bullet-sweep"
@@ -174,11 +174,10 @@ def run_cell(
         "cache_misses": misses,
         "wall_s": round(wall, 3),
     }
-    outcomes = np.bincount(np.asarray(history.outcome, dtype=np.int64), minlength=len(OUTCOMES))
     return {
         "cell": asdict(cell),
         "row": row,
-        "outcome_counts": dict(zip(OUTCOMES, outcomes.tolist(), strict=True)),
+        "outcome_counts": outcome_counts(history.outcome),
         "curve": success_curve(history.outcome),
         "greedy": {
             "outcome": greedy["outcome"],

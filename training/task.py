@@ -1,19 +1,23 @@
 """The paper's goal-reaching task (§6): rewards, penalties, termination, resets.
 
-:class:`ReachTask` is the readable, stepwise form used by the greedy rollout,
-the Gymnasium env and the baselines.  The trainer's hot loop inlines the same
-rules for speed; ``tests/test_trainer.py`` checks that both give identical
-trajectories.
+The rules live here once: :func:`joint_blocked` (an action that would take a
+joint past the task's limit is penalised and the body does not move) and
+:func:`judge` (after a move: the goal, the field-of-view penalty, the step cap, in
+that order).  :class:`ReachTask` is the readable, stepwise form used by the greedy
+rollout, the Gymnasium env and the baselines; the whole-body baseline judges its
+moves with the same two functions.  The trainer's hot loop inlines the same rules
+for speed; ``tests/test_trainer.py`` checks that both give identical trajectories.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from snake_bullet.backends import Backend
-from snake_bullet.poses import compose
+from snake_bullet.backends import Backend, make_backend
+from snake_bullet.poses import Pose, compose
 from snake_bullet.propagation import ShapeGraph
-from training.config import TrainConfig
+from training.config import TaskConfig, TrainConfig
 from training.encoding import StateEncoder, goal_observation
 
 SUCCESS, PENALTY_DIRECTION, PENALTY_JOINT, TIMEOUT = range(4)
@@ -26,12 +30,56 @@ def make_graph(config: TrainConfig) -> ShapeGraph:
     )
 
 
+def backend_for(
+    config: TrainConfig,
+    graph: ShapeGraph,
+    cache_dir: str | None = None,
+    *,
+    name: str | None = None,
+    notify: Callable[[str], None] | None = None,
+) -> Backend:
+    """The config's backend (or ``name``) on ``graph``: node ids are per graph, so the
+    task that steps it must share the graph."""
+    return make_backend(
+        name or config.backend,
+        config.robot.spec,
+        config.robot.units,
+        config.physics,
+        graph,
+        config.task.start_pose,
+        cache_dir,
+        notify,
+    )
+
+
 @dataclass
 class StepResult:
     reward: float
     #: Outcome code when the trial ended on this step, else ``None``.
     outcome: int | None
     terms: dict[str, float]
+
+
+#: The reward terms of a step with nothing to report (the env's ``info`` carries all three).
+_NO_TERMS = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
+
+
+def joint_blocked(task: TaskConfig) -> StepResult:
+    """The action would take a joint past ``task.joint_limit_deg``: penalised, no motion."""
+    return StepResult(task.penalty_joint, PENALTY_JOINT, {**_NO_TERMS, "joint": task.penalty_joint})
+
+
+def judge(task: TaskConfig, pose: Pose, steps: int) -> StepResult:
+    """The outcome of a move that ended at ``pose`` on step ``steps`` of a trial."""
+    distance, direction = goal_observation(*pose, task.goal)
+    if distance <= task.goal_radius:
+        return StepResult(task.reward_goal, SUCCESS, {**_NO_TERMS, "goal": task.reward_goal})
+    if abs(direction) > task.direction_limit_deg:
+        terms = {**_NO_TERMS, "direction": task.penalty_direction}
+        return StepResult(task.penalty_direction, PENALTY_DIRECTION, terms)
+    if steps >= task.max_steps:
+        return StepResult(0.0, TIMEOUT, dict(_NO_TERMS))
+    return StepResult(0.0, None, dict(_NO_TERMS))
 
 
 class ReachTask:
@@ -68,23 +116,11 @@ class ReachTask:
 
     def step(self, action: int) -> StepResult:
         """Apply one head action; the caller resets after any outcome."""
-        task = self.task
         self.steps += 1
-        terms = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
         succ = self.graph.successors(self.node)[action]
         if succ < 0:
-            terms["joint"] = task.penalty_joint
-            return StepResult(task.penalty_joint, PENALTY_JOINT, terms)
+            return joint_blocked(self.task)
         self.pose = compose(self.pose, self.backend.transition(self.node, action))
         self.node = succ
         self.history = self.encoder.history.push(*self.history, action)
-        distance, direction = self.observation()
-        if distance <= task.goal_radius:
-            terms["goal"] = task.reward_goal
-            return StepResult(task.reward_goal, SUCCESS, terms)
-        if abs(direction) > task.direction_limit_deg:
-            terms["direction"] = task.penalty_direction
-            return StepResult(task.penalty_direction, PENALTY_DIRECTION, terms)
-        if self.steps >= task.max_steps:
-            return StepResult(0.0, TIMEOUT, terms)
-        return StepResult(0.0, None, terms)
+        return judge(self.task, self.pose, self.steps)

@@ -16,7 +16,6 @@ of the checkpoint, so a resumed run is identical.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,7 +25,7 @@ from snake_bullet.errors import CorruptFileError, expected
 from training.config import TrainConfig
 from training.encoding import StateEncoder, goal_observation
 from training.kernel import BLOCK, SLICE, CompiledLoop
-from training.metrics import successes
+from training.metrics import History
 from training.policy import select_action
 from training.qtable import QTable
 from training.task import (
@@ -37,36 +36,6 @@ from training.task import (
     ReachTask,
     make_graph,
 )
-
-
-@dataclass
-class History:
-    """One row per trial: outcome code, steps taken, return."""
-
-    outcome: list[int] = field(default_factory=list)
-    steps: list[int] = field(default_factory=list)
-    returns: list[float] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return len(self.outcome)
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "outcome": np.array(self.outcome, dtype=np.int8),
-            "steps": np.array(self.steps, dtype=np.int32),
-            "returns": np.array(self.returns, dtype=np.float64),
-        }
-
-    @classmethod
-    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> History:
-        return cls(
-            arrays["outcome"].astype(int).tolist(),
-            arrays["steps"].astype(int).tolist(),
-            arrays["returns"].astype(float).tolist(),
-        )
-
-    def successes(self) -> np.ndarray:
-        return successes(self.outcome)
 
 
 class Trainer:

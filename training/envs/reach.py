@@ -16,11 +16,10 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from snake_bullet.backends import make_backend
 from snake_bullet.errors import ConfigError, expected
 from training.config import TrainConfig
 from training.encoding import StateEncoder, bin_index
-from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, make_graph
+from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
 
 OBS_MODES = ("paper", "continuous")
 CAMERAS = ("overview", "follow")
@@ -166,15 +165,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.spec_unit = cfg.robot.spec
         self.graph = make_graph(cfg)
         self.encoder = StateEncoder(cfg.encoding, len(cfg.task.actions_deg))
-        backend_impl = make_backend(
-            cfg.backend,
-            self.spec_unit,
-            cfg.robot.units,
-            cfg.physics,
-            self.graph,
-            cfg.task.start_pose,
-            cache_dir,
-        )
+        backend_impl = backend_for(cfg, self.graph, cache_dir)
         try:
             # The task never times out by itself: truncation is the wrapper's, or ours.
             uncapped = cfg.replace(**{"task.max_steps": _NO_CAP})
@@ -202,12 +193,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     # -- observations -------------------------------------------------------------------
     def history_slots(self) -> list[int]:
         """The last ``p`` actions, newest first, as ``1 + index`` (0 = not taken yet)."""
-        length, value = self.task.history
-        n_actions = len(self.config.task.actions_deg)
-        return [
-            (value // n_actions**k) % n_actions + 1 if k < length else 0
-            for k in range(self.config.encoding.past)
-        ]
+        recent = self.encoder.history.recent(*self.task.history)
+        return [a + 1 for a in recent] + [0] * (self.config.encoding.past - len(recent))
 
     def _obs(self) -> np.ndarray:
         distance, direction = self.task.observation()
