@@ -9,18 +9,14 @@ from pathlib import Path
 
 import pytest
 
-import training.sweep as sweep_module
+import training.sweep_cells as cells_module
 from snake_bullet.errors import ConfigError, RunDirError
 from training.cli import main
 from training.config import load_config
 from training.metrics import learning_window
-from training.sweep import (
-    COLUMNS,
-    Cell,
-    Sweep,
-    plan_cells,
-    read_results,
-)
+from training.sweep import Sweep
+from training.sweep_cells import Cell, plan_cells
+from training.sweep_results import COLUMNS, read_results
 
 TINY = {"units": [2], "pasts": [0, 1], "seeds": [0], "trials": 30}
 
@@ -56,7 +52,7 @@ def test_resume_skips_finished_cells(tiny, monkeypatch) -> None:
     def must_not_run(*args: object, **kwargs: object) -> None:
         raise AssertionError("a finished cell ran again")
 
-    monkeypatch.setattr(sweep_module, "run_cell", must_not_run)
+    monkeypatch.setattr(cells_module, "run_cell", must_not_run)
     again = _sweep(out, cache)
     assert again.pending() == []
     assert again.run() == rows
@@ -68,13 +64,13 @@ def test_resume_runs_only_missing_cells(tiny, monkeypatch) -> None:
     (out / "cells" / "N2-p1-s0-t30.json").unlink()
     kept = _snapshot(out / "cells")
     calls: list[str] = []
-    real = sweep_module.run_cell
+    real = cells_module.run_cell
 
     def counting(base, cell, *args, **kwargs):
         calls.append(cell.name)
         return real(base, cell, *args, **kwargs)
 
-    monkeypatch.setattr(sweep_module, "run_cell", counting)
+    monkeypatch.setattr(cells_module, "run_cell", counting)
     _sweep(out, cache).run()
     assert calls == ["N2-p1-s0-t30"]
     assert {k: v for k, v in _snapshot(out / "cells").items() if k in kept} == kept
@@ -82,19 +78,19 @@ def test_resume_runs_only_missing_cells(tiny, monkeypatch) -> None:
 
 
 def test_a_failing_cell_keeps_the_others_and_is_reported(tmp_path: Path, monkeypatch) -> None:
-    real = sweep_module.run_cell
+    real = cells_module.run_cell
 
     def failing(base, cell, *args, **kwargs):
         if cell.past == 0:
             raise ConfigError("boom")
         return real(base, cell, *args, **kwargs)
 
-    monkeypatch.setattr(sweep_module, "run_cell", failing)
+    monkeypatch.setattr(cells_module, "run_cell", failing)
     out = tmp_path / "failing"
     with pytest.raises(RunDirError, match=r"1 of 2 cells failed .*N2-p0-s0-t30: ConfigError: boom"):
         _sweep(out, tmp_path / "cache").run()
     assert sorted(p.name for p in (out / "cells").glob("*.json")) == ["N2-p1-s0-t30.json"]
-    monkeypatch.setattr(sweep_module, "run_cell", real)
+    monkeypatch.setattr(cells_module, "run_cell", real)
     assert len(_sweep(out, tmp_path / "cache").run()) == 2  # the rerun retries only the failure
 
 

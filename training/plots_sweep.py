@@ -229,7 +229,7 @@ def plot_sweep(
     prefix: str = "sweep_",
 ) -> list[Path]:
     """Draw every sweep figure from ``out_dir/results.csv`` into ``figures`` (or OUT/figures)."""
-    from training.sweep import read_results
+    from training.sweep_results import read_results
 
     out = Path(out_dir)
     rows = list(rows) if rows is not None else read_results(out / "results.csv")

@@ -14,300 +14,43 @@ sweep loses only the cells that were running, and a rerun skips finished cells.
 Executors: ``local`` (spawned worker processes, or in-process for one job) and
 ``ray`` (optional dependency; the same cells as Ray tasks, results written by
 the driver, the prefilled cache shipped through the object store).
+
+One cell (its config, its training run, its record) is :mod:`training.sweep_cells`;
+``results.csv`` and the per-(N, p) summary are :mod:`training.sweep_results`.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from snake_bullet.configio import from_mapping
-from snake_bullet.errors import ConfigError, CorruptFileError, RunDirError, expected
-from snake_bullet.io import atomic_write_bytes, atomic_write_text, check_writable_dir
+from snake_bullet.errors import ConfigError, RunDirError, expected
+from snake_bullet.io import atomic_write_text, check_writable_dir
 from training.config import TrainConfig, diff_configs
-from training.metrics import history_metrics, outcome_counts, success_curve
-from training.task import OUTCOMES, SUCCESS
+from training.sweep_cells import (
+    CELL_KEYS,
+    Cell,
+    base_config,
+    base_digest,
+    base_mapping,
+    quiet_worker,
+    run_cell,
+    run_cell_caught,
+)
+from training.sweep_results import COLUMNS, results_csv
 
 FORMAT = "snake-bullet-sweep"
 VERSION = 1
 EXECUTORS = ("local", "ray")
-#: Per-cell keys; everything else in the config is shared by the whole sweep.
-CELL_KEYS = ("robot.units", "encoding.past", "learning.seed", "learning.trials")
 #: Skip the exhaustive pre-fill when the propagation graph exceeds this many shapes.
 PREFILL_MAX_NODES = 200_000
 
-COLUMNS = (
-    "units",
-    "past",
-    "seed",
-    "trials",
-    "window",
-    "success_rate_last10",
-    "trial_to_50",
-    "trial_to_90",
-    "mean_steps_success_last10",
-    "greedy_steps",
-    "greedy_outcome",
-    "states_visited",
-    "n_states",
-    "cache_misses",
-    "wall_s",
-)
 
-
-@dataclass(frozen=True, order=True)
-class Cell:
-    """One training run of the sweep."""
-
-    units: int
-    past: int
-    seed: int
-    trials: int
-
-    @property
-    def name(self) -> str:
-        return f"N{self.units}-p{self.past}-s{self.seed}-t{self.trials}"
-
-    def overrides(self) -> dict[str, int]:
-        return dict(zip(CELL_KEYS, (self.units, self.past, self.seed, self.trials), strict=True))
-
-    def config(self, base: TrainConfig) -> TrainConfig:
-        return base.replace(**self.overrides())
-
-
-def plan_cells(
-    units: Iterable[int], pasts: Iterable[int], seeds: Iterable[int], trials: int
-) -> list[Cell]:
-    """Every (N, p, seed) combination, deduplicated and sorted; validates the axes."""
-    units, pasts, seeds = sorted(set(units)), sorted(set(pasts)), sorted(set(seeds))
-    for name, values, minimum in (("units", units, 1), ("past", pasts, 0), ("seeds", seeds, 0)):
-        if not values:
-            raise ConfigError(expected(f"sweep {name}", "at least one value", values))
-        if any(isinstance(v, bool) or not isinstance(v, int) or v < minimum for v in values):
-            raise ConfigError(expected(f"sweep {name}", f"integers >= {minimum}", values))
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ConfigError(expected("sweep trials", "an integer >= 1", trials))
-    return [Cell(n, p, s, trials) for n in units for p in pasts for s in seeds]
-
-
-def base_mapping(config: TrainConfig) -> dict[str, Any]:
-    """The config as a mapping without the per-cell keys (what the cells share)."""
-    data = config.to_dict()
-    for key in CELL_KEYS:
-        section, name = key.split(".")
-        data[section].pop(name, None)
-    return data
-
-
-def base_config(data: dict[str, Any]) -> TrainConfig:
-    return from_mapping(TrainConfig, data)
-
-
-def base_digest(config: TrainConfig) -> str:
-    import hashlib
-
-    payload = json.dumps(base_mapping(config), sort_keys=True).encode()
-    return hashlib.sha256(payload).hexdigest()[:16]
-
-
-# -- one cell ---------------------------------------------------------------------
-def _ensure_primitives(config: TrainConfig, cache_dir: str | None, payload: bytes) -> None:
-    """Write a shipped cache file where this machine's cache would be, if it has none."""
-    from snake_bullet.primitives import PrimitiveCache
-
-    cache = PrimitiveCache(
-        config.robot.spec,
-        config.robot.units,
-        config.physics,
-        cache_dir,
-        notify=lambda m: None,
-    )
-    if not cache.path.exists():
-        atomic_write_bytes(cache.path, payload)
-
-
-def run_cell(
-    base: dict[str, Any],
-    cell: Cell,
-    cache_dir: str | None = None,
-    primitives: bytes | None = None,
-) -> dict[str, Any]:
-    """Train one cell and return its record (``row`` for results.csv plus details).
-
-    ``base`` is :func:`base_mapping` of the sweep config (a plain mapping, so the
-    call pickles cheaply to worker processes and Ray tasks).
-    """
-    from training.trainer import Trainer
-
-    start = time.perf_counter()
-    config = cell.config(base_config(base))
-    if primitives is not None and config.backend == "cached":
-        _ensure_primitives(config, cache_dir, primitives)
-    with Trainer(config, cache_dir=cache_dir) as trainer:
-        trainer.learn()
-        greedy = trainer.greedy_rollout()
-        history = trainer.history
-        states_visited = trainer.qtable.visited_states()
-        n_states = trainer.qtable.n_states
-        misses = trainer.backend.primitives_simulated
-    wall = time.perf_counter() - start
-    row: dict[str, Any] = {
-        "units": cell.units,
-        "past": cell.past,
-        "seed": cell.seed,
-        "trials": cell.trials,
-        **history_metrics(history.outcome, history.steps),
-        "greedy_steps": greedy["steps"] if greedy["outcome"] == OUTCOMES[SUCCESS] else "fails",
-        "greedy_outcome": greedy["outcome"],
-        "states_visited": states_visited,
-        "n_states": n_states,
-        "cache_misses": misses,
-        "wall_s": round(wall, 3),
-    }
-    return {
-        "cell": asdict(cell),
-        "row": row,
-        "outcome_counts": outcome_counts(history.outcome),
-        "curve": success_curve(history.outcome),
-        "greedy": {
-            "outcome": greedy["outcome"],
-            "steps": greedy["steps"],
-            "final_distance": greedy["final_distance"],
-            "actions": (
-                "".join("-+"[a] for a in greedy["actions"])
-                if len(config.task.actions_deg) == 2
-                else greedy["actions"]
-            ),
-        },
-    }
-
-
-def _quiet_worker() -> None:
-    """Pool workers leave Ctrl-C to the parent, which terminates them (no worker tracebacks)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _run_cell_caught(
-    task: tuple[dict[str, Any], Cell, str | None],
-) -> tuple[Cell, dict[str, Any] | None, Exception | None]:
-    """:func:`run_cell` for a pool worker: an error comes back instead of ending the sweep."""
-    base, cell, cache_dir = task
-    try:
-        return cell, run_cell(base, cell, cache_dir), None
-    except Exception as exc:
-        return cell, None, exc
-
-
-# -- results files ----------------------------------------------------------------
-def _csv_value(value: Any) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
-
-
-def results_csv(rows: Iterable[dict[str, Any]]) -> str:
-    """``results.csv`` text: one row per cell, sorted by (units, past, seed, trials)."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(COLUMNS)
-    key = lambda r: (r["units"], r["past"], r["seed"], r["trials"])  # noqa: E731
-    for row in sorted(rows, key=key):
-        writer.writerow([_csv_value(row.get(c)) for c in COLUMNS])
-    return buffer.getvalue()
-
-
-def _parse(value: str) -> Any:
-    if value == "":
-        return None
-    for kind in (int, float):
-        try:
-            return kind(value)
-        except ValueError:
-            pass
-    return value
-
-
-def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Rows of a ``results.csv`` with numbers parsed (empty → ``None``)."""
-    source = Path(path)
-    if not source.is_file():
-        raise RunDirError(f"{source}: no results.csv (run the sweep first)")
-    with source.open(newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        missing = [c for c in COLUMNS if c not in (reader.fieldnames or ())]
-        if missing:
-            raise CorruptFileError(expected(f"{source} columns", ", ".join(COLUMNS), missing))
-        return [{k: _parse(v) for k, v in row.items()} for row in reader]
-
-
-def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One line per (N, p): seed count, success mean/min/max, trial-to-90 and greedy steps."""
-    groups: dict[tuple[int, int], list[dict[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["units"], row["past"]), []).append(row)
-    out = []
-    for (units, past), cells in sorted(groups.items()):
-        rates = [c["success_rate_last10"] for c in cells]
-        t90 = [c["trial_to_90"] for c in cells if c["trial_to_90"] is not None]
-        greedy = [c["greedy_steps"] for c in cells if isinstance(c["greedy_steps"], int)]
-        out.append(
-            {
-                "units": units,
-                "past": past,
-                "seeds": len(cells),
-                "trials": sorted({c["trials"] for c in cells}),
-                "success_mean": float(np.mean(rates)),
-                "success_min": float(np.min(rates)),
-                "success_max": float(np.max(rates)),
-                "reached_90": len(t90),
-                "trial_to_90_mean": float(np.mean(t90)) if t90 else None,
-                "greedy_success": len(greedy),
-                "greedy_steps_mean": float(np.mean(greedy)) if greedy else None,
-                "greedy_steps_min": min(greedy) if greedy else None,
-                "wall_s_mean": float(np.mean([c["wall_s"] for c in cells])),
-            }
-        )
-    return out
-
-
-def summary_markdown(rows: Iterable[dict[str, Any]]) -> str:
-    """The :func:`summarize` table as markdown (the ``p = N-1`` rows are marked ``*``)."""
-    lines = [
-        "| N | p | seeds | success last 10% mean [min, max] | reached 90% | trial to 90% "
-        "(mean) | greedy reaches goal | greedy steps mean (min) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for s in summarize(rows):
-        mark = "*" if s["past"] == s["units"] - 1 else ""
-        t90 = "–" if s["trial_to_90_mean"] is None else f"{s['trial_to_90_mean']:.0f}"
-        steps = (
-            "–"
-            if s["greedy_steps_mean"] is None
-            else f"{s['greedy_steps_mean']:.0f} ({s['greedy_steps_min']})"
-        )
-        lines.append(
-            f"| {s['units']} | {s['past']}{mark} | {s['seeds']} | {s['success_mean']:.1%} "
-            f"[{s['success_min']:.1%}, {s['success_max']:.1%}] | {s['reached_90']}/{s['seeds']} "
-            f"| {t90} | {s['greedy_success']}/{s['seeds']} | {steps} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-# -- the sweep --------------------------------------------------------------------
 def _stderr(message: str) -> None:
     print(message, file=sys.stderr)
 
@@ -478,7 +221,7 @@ class Sweep:
     def _run_local(self, todo: list[Cell], done: Callable[..., None]) -> None:
         if self.jobs == 1:
             for cell in todo:
-                _, record, error = _run_cell_caught((self.base, cell, self.cache_dir))
+                _, record, error = run_cell_caught((self.base, cell, self.cache_dir))
                 done(record, cell, error)
             return
         import multiprocessing
@@ -487,8 +230,8 @@ class Sweep:
         tasks = [(self.base, cell, self.cache_dir) for cell in todo]
         # Leaving the block terminates the workers at once, so an interrupted sweep
         # stops now instead of finishing (and then discarding) the running cells.
-        with context.Pool(min(self.jobs, len(todo)), initializer=_quiet_worker) as pool:
-            for cell, record, error in pool.imap_unordered(_run_cell_caught, tasks):
+        with context.Pool(min(self.jobs, len(todo)), initializer=quiet_worker) as pool:
+            for cell, record, error in pool.imap_unordered(run_cell_caught, tasks):
                 done(record, cell, error)
 
     def _run_ray(self, todo: list[Cell], done: Callable[..., None]) -> None:

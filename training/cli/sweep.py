@@ -61,7 +61,9 @@ def add_parser(subparsers: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from training.config import load_config
-    from training.sweep import Sweep, import_ray, plan_cells, summary_markdown
+    from training.sweep import Sweep, import_ray
+    from training.sweep_cells import plan_cells
+    from training.sweep_results import summary_markdown
 
     if args.executor == "ray":
         import_ray()  # fail fast with the install hint, before any work
@@ -94,7 +96,7 @@ def _run(args: argparse.Namespace) -> int:
     print(f"results: {os.path.join(args.out, 'results.csv')}")
     if not args.no_plots:
         from training.plots_sweep import plot_sweep
-        from training.sweep import read_results
+        from training.sweep_results import read_results
 
         figures = plot_sweep(
             args.out, read_results(sweep.results_path), args.figures, args.figure_prefix
