@@ -11,13 +11,12 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from snake_bullet.cameras import grid_spacing, overview_camera
 from snake_bullet.errors import ConfigError
 from snake_bullet.render import (
     MAX_FRAMES,
     SceneRenderer,
     body_segments,
-    grid_spacing,
-    overview_camera,
     render_frames,
     subsample_indices,
     write_gif,

@@ -86,6 +86,18 @@ def _table_columns(table: QTable, visited: int, misses: int, start: float) -> di
     }
 
 
+def _tableless_columns(misses: int, start: float) -> dict[str, Any]:
+    """The same columns for the methods without a Q-table (random, the designed gait)."""
+    return {
+        "q_states": 0,
+        "q_actions": 0,
+        "q_table_bytes": 0,
+        "states_visited": 0,
+        "primitives_simulated": misses,
+        "wall_s": round(time.perf_counter() - start, 2),
+    }
+
+
 def _goal_columns(config: TrainConfig, outcome: str, steps: int) -> dict[str, Any]:
     if outcome != OUTCOMES[SUCCESS]:
         return {"steps_to_goal": f"fails ({outcome})", "time_to_goal_s": None}
@@ -148,12 +160,7 @@ def run_random(config: TrainConfig, cache_dir: str | None = None) -> dict[str, A
         **{**_learning_columns(log), "trial_to_90": None},
         steps_to_goal=round(steps, 1) if steps is not None else "never reached",
         time_to_goal_s=steps * config.physics.control_dt if steps is not None else None,
-        q_states=0,
-        q_actions=0,
-        q_table_bytes=0,
-        states_visited=0,
-        primitives_simulated=misses,
-        wall_s=round(time.perf_counter() - start, 2),
+        **_tableless_columns(misses, start),
         note=f"steps to goal: mean over successful trials; outcomes: {_outcome_counts(log)}",
     )
 
@@ -197,12 +204,7 @@ def run_designed_gait(
         trial_to_90=0,
         window=None,
         **_goal_columns(config, main["outcome"], main["steps"]),
-        q_states=0,
-        q_actions=0,
-        q_table_bytes=0,
-        states_visited=0,
-        primitives_simulated=misses,
-        wall_s=round(time.perf_counter() - start, 2),
+        **_tableless_columns(misses, start),
         note=note,
     )
     return row, grid_rows

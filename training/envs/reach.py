@@ -16,13 +16,13 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from snake_bullet.cameras import CAMERAS
 from snake_bullet.errors import ConfigError, expected
 from training.config import TrainConfig
 from training.encoding import StateEncoder, bin_index
 from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
 
 OBS_MODES = ("paper", "continuous")
-CAMERAS = ("overview", "follow")
 #: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
 _NO_CAP = sys.maxsize
 
@@ -262,13 +262,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     # -- rendering ----------------------------------------------------------------------
     def _scene(self) -> Any:
         if self._renderer is None:
-            from snake_bullet.render import (
-                SceneRenderer,
-                area_around,
-                body_segments,
-                grid_spacing,
-                overview_camera,
-            )
+            from snake_bullet.cameras import area_around, grid_spacing, overview_camera
+            from snake_bullet.render import SceneRenderer, body_segments
 
             cfg = self.config
             gx, gy = cfg.task.goal
@@ -301,7 +296,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
                 'pass render_mode="rgb_array" to gymnasium.make'
             )
             return None
-        from snake_bullet.render import follow_camera, overview_camera
+        from snake_bullet.cameras import follow_camera, overview_camera
 
         scene = self._scene()
         measured = self.task.backend.measured_body()
