@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from training.config import EncodingConfig
-from training.encoding import HistoryCodec, StateEncoder, bin_index, goal_observation
+from training.encoding import (
+    HistoryCodec,
+    StateEncoder,
+    angle_region_edges,
+    bin_index,
+    bin_indices,
+    goal_observation,
+)
 
 PAPER = EncodingConfig()
 AXES = {
@@ -199,3 +206,32 @@ def test_goal_direction_is_relative_to_the_heading(yaw_deg, goal, expected):
     distance, direction = goal_observation(0.0, 0.0, math.radians(yaw_deg), goal)
     assert distance == pytest.approx(1.0)
     assert direction == pytest.approx(expected, abs=1e-9)
+
+
+# -- the vectorised form and the angle regions of the Markov check ----------------------
+@pytest.mark.parametrize("axis", ["distance", "direction", "angle"])
+def test_bin_indices_is_bin_index_elementwise(axis):
+    """Mutation tried: dropping the closed-last-bin clamp in ``bin_indices`` sends the top
+    edge to "else" and fails at that value."""
+    edges = getattr(EncodingConfig(), f"{axis}_edges")
+    values = sorted({*edges, *(e + d for e in edges for d in (-1e-9, 1e-9, 0.3, -0.3))})
+    values += [float("nan"), float("inf"), -float("inf"), edges[0] - 5, edges[-1] + 5]
+    expected = [bin_index(edges, v) for v in values]
+    assert bin_indices(edges, np.array(values)).tolist() == expected
+
+
+def test_angle_regions_of_the_paper_are_the_encoder_edges():
+    assert angle_region_edges(10, 25, 5) == EncodingConfig().angle_edges
+
+
+@pytest.mark.parametrize("width", [0.5, 1, 5, 6, 7.5, 10, 12.5, 15, 20, 33, 50, 100])
+def test_angle_regions_cover_the_grid(width):
+    """Every grid angle lands in a region (never "else"); a width at or below the step
+    gives each its own region, wider ones are ``width`` apart from ``-limit``."""
+    edges = angle_region_edges(width, 25, 5)
+    regions = [bin_index(edges, a) for a in range(-25, 26, 5)]
+    assert max(regions) < len(edges) - 1  # inside
+    if width <= 5:
+        assert regions == list(range(11))
+    else:
+        assert regions == [min(int((a + 25) // width), len(edges) - 2) for a in range(-25, 26, 5)]

@@ -23,6 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
+import numpy as np
+
 from training.config import EncodingConfig
 from training.hypot import hypot
 
@@ -34,6 +36,34 @@ def bin_index(edges: Sequence[float], value: float) -> int:
         return last
     i = bisect_right(edges, value) - 1
     return last - 1 if i == last else i
+
+
+def bin_indices(edges: Sequence[float], values: np.ndarray) -> np.ndarray:
+    """:func:`bin_index` of every value at once (int64), the same convention."""
+    e = np.asarray(edges, dtype=np.float64)
+    last = len(e) - 1
+    v = np.asarray(values, dtype=np.float64)
+    i = np.searchsorted(e, v, side="right") - 1
+    i = np.where(i == last, last - 1, i)
+    return np.where((v >= e[0]) & (v <= e[last]), i, last).astype(np.int64)
+
+
+def angle_region_edges(width_deg: float, limit_deg: float, step_deg: float) -> tuple[float, ...]:
+    """Edges of joint-angle regions ``width_deg`` wide over ``±limit_deg``, for :func:`bin_index`.
+
+    Regions start at ``-limit``; the last one ends at the limit, closed (it is narrower
+    when the width does not divide ``2·limit``).  A width at or below the action step
+    ``step_deg`` means the *exact* angle: one region per grid angle, edges half a step
+    either side of it (plain ``step``-wide edges would put the limit and its neighbour in
+    the one closed last region).  On the 5° grid with ±25°, 10° regions are
+    {-25,-20} {-15,-10} {-5,0} {5,10} {15,20,25}: the paper's bins, the config's
+    ``encoding.angle_edges``.
+    """
+    if width_deg <= step_deg:
+        cells = round(2 * limit_deg / step_deg) + 1
+        return tuple(-limit_deg + (i - 0.5) * step_deg for i in range(cells + 1))
+    count = max(1, math.ceil(2 * limit_deg / width_deg))
+    return (*(float(-limit_deg + i * width_deg) for i in range(count)), float(limit_deg))
 
 
 @dataclass(frozen=True)
