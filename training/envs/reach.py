@@ -262,17 +262,16 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     # -- rendering ----------------------------------------------------------------------
     def _scene(self) -> Any:
         if self._renderer is None:
-            from snake_bullet.cameras import area_around, grid_spacing, overview_camera
+            from snake_bullet.cameras import area_around, goal_points, grid_spacing, overview_camera
             from snake_bullet.render import SceneRenderer, body_segments
 
             cfg = self.config
-            gx, gy = cfg.task.goal
             r = cfg.task.goal_radius
             start = body_segments(
                 cfg.task.start_pose, cfg.task.shape(cfg.robot.units), self.spec_unit.link_length
             )
             self._frame_points = [p for seg in start for p in seg]
-            self._frame_points += [(gx - r, gy - r), (gx + r, gy + r)]
+            self._frame_points += goal_points(cfg.task.goal, r)
             view = overview_camera(self._frame_points, self.width / self.height, margin=0.6)
             pixel = view.pixel_size(self.height) if self.camera == "overview" else 0.02
             self._renderer = SceneRenderer(
