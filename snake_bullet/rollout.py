@@ -96,7 +96,7 @@ def rollout(
     the end of every control step.  ``joints`` are the *measured* joint angles in
     degrees, joint 1 (next to the head) first; ``yaw`` is unwrapped (module doc).
     """
-    spec = spec if spec is not None else UnitSpec()
+    spec = spec if spec is not None else UnitSpec.from_urdf()
     plan = plan_targets(units, actions, limit_deg=spec.joint_limit_deg)
     from snake_bullet.world import World  # deferred: bad input fails before pybullet loads
 
@@ -212,7 +212,7 @@ def cached_rollout(
     spec = spec if spec is not None else UnitSpec.from_urdf()
     physics = physics if physics is not None else PhysicsConfig()
     plan_targets(units, actions, limit_deg=spec.joint_limit_deg)  # limit errors before physics
-    graph = ShapeGraph((0,) * units, (-5, 5), round(spec.joint_limit_deg))
+    graph = ShapeGraph((0,) * units, ACTIONS, round(spec.joint_limit_deg))
     backend = CachedBackend(PrimitiveCache(spec, units, physics, cache_dir), graph)
     head, joints = [list(pose)], [[0.0] * units]
     node, current = graph.root, tuple(float(v) for v in pose)

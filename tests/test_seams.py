@@ -181,6 +181,24 @@ def test_the_unit_urdf_is_read_once_per_config(monkeypatch) -> None:
     assert len(calls) == 1  # a new config reads it once, at load
 
 
+@pytest.mark.parametrize("backend", ["cached", "full"])
+def test_rollout_reads_the_unit_urdf_once(monkeypatch, tmp_path: Path, backend: str) -> None:
+    """``snake-bullet rollout`` resolves the unit once and hands it to the simulation
+    (and the GIF).  Mutation tried: the CLI not passing ``spec`` to
+    ``cached_rollout``, which then reads the URDF a second time."""
+    calls = []
+    real = UnitSpec.from_urdf.__func__  # type: ignore[attr-defined]
+
+    def counting(cls: type[UnitSpec], path: object = None) -> UnitSpec:
+        calls.append(path)
+        return real(cls, path)
+
+    monkeypatch.setattr(UnitSpec, "from_urdf", classmethod(counting))
+    argv = ["rollout", "--units", "2", "--actions", "+", "--backend", backend]
+    assert main([*argv, "--cache-dir", str(tmp_path)]) == 0
+    assert len(calls) == 1
+
+
 def _toml(tmp_path: Path, text: str) -> str:
     path = tmp_path / "config.toml"
     path.write_text(text, encoding="utf-8")

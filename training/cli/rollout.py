@@ -11,6 +11,7 @@ from typing import Any
 from snake_bullet.backends import BACKENDS, choose_backend
 from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
 from snake_bullet.rollout import rollout, summarize
+from snake_bullet.unit import UnitSpec
 from training.cli._types import (
     finite_float,
     positive_float,
@@ -64,7 +65,9 @@ def _physics(args: argparse.Namespace) -> PhysicsConfig:
     return PhysicsConfig(friction=args.friction, hz=args.hz)
 
 
-def _simulate(args: argparse.Namespace, physics: PhysicsConfig) -> dict[str, list[list[float]]]:
+def _simulate(
+    args: argparse.Namespace, spec: UnitSpec, physics: PhysicsConfig
+) -> dict[str, list[list[float]]]:
     """The one place that picks how a rollout is computed."""
     pose = (args.x, args.y, args.yaw)
     backend, _ = choose_backend(args.backend, physics.friction)  # the default needs no note
@@ -72,25 +75,32 @@ def _simulate(args: argparse.Namespace, physics: PhysicsConfig) -> dict[str, lis
         from snake_bullet.rollout import cached_rollout
 
         return cached_rollout(
-            args.units, args.actions, physics=physics, pose=pose, cache_dir=args.cache_dir
+            args.units,
+            args.actions,
+            spec=spec,
+            physics=physics,
+            pose=pose,
+            cache_dir=args.cache_dir,
         )
-    return rollout(args.units, args.actions, physics=physics, pose=pose)
+    return rollout(args.units, args.actions, spec=spec, physics=physics, pose=pose)
 
 
-def _write_gif(args: argparse.Namespace, result: dict[str, list[list[float]]]) -> None:
+def _write_gif(
+    args: argparse.Namespace, spec: UnitSpec, result: dict[str, list[list[float]]]
+) -> None:
     from snake_bullet.render import render_frames, write_gif
-    from snake_bullet.unit import UnitSpec
 
-    frames = render_frames(UnitSpec.from_urdf(), args.units, result["head"], result["joints"])
+    frames = render_frames(spec, args.units, result["head"], result["joints"])
     path = write_gif(frames, args.gif)
     print(f"wrote {path} ({len(frames)} frames)", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
     physics = _physics(args)
-    result = _simulate(args, physics)
+    spec = UnitSpec.from_urdf()  # read once, for the simulation and the GIF
+    result = _simulate(args, spec, physics)
     if args.gif:
-        _write_gif(args, result)
+        _write_gif(args, spec, result)
     if args.json:
         payload = {
             "units": args.units,
