@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from snake_bullet.backends import Backend, make_backend
+from snake_bullet.backends import Backend
 from snake_bullet.errors import CorruptFileError, expected
 from training.config import TrainConfig
 from training.encoding import StateEncoder, goal_observation
@@ -34,6 +34,7 @@ from training.task import (
     SUCCESS,
     TIMEOUT,
     ReachTask,
+    backend_for,
     make_graph,
 )
 
@@ -69,16 +70,7 @@ class Trainer:
         self.backend = (
             backend
             if backend is not None
-            else make_backend(
-                config.backend,
-                self.spec,
-                config.robot.units,
-                config.physics,
-                self.graph,
-                config.task.start_pose,
-                cache_dir,
-                notify,
-            )
+            else backend_for(config, self.graph, cache_dir, notify=notify)
         )
 
     def close(self) -> None:
