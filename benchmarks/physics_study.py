@@ -5,7 +5,8 @@ Runs the N-unit snake (default N = 9) through the ±25° bouncing propagation ga
 
 1. dt / solver convergence: displacement, heading change, residual speed at the
    step ends and joint tracking error, for hz ∈ {120, 240, 480, 960} and
-   solver_iterations ∈ {10, 20, 50};
+   solver_iterations ∈ {10, 20, 50} (the base count: bodies longer than 9 units add
+   ``solver_iterations_per_unit`` per unit, and the tables show the effective count);
 2. rotation spread of the body-frame result over initial yaws, coulomb vs native;
 3. displacement per step vs friction ratio μ_l/μ_t ∈ {10, 20, 50, 100} at several
    scales of μ_l;
@@ -71,7 +72,7 @@ def measure(units: int, actions: str, physics: PhysicsConfig) -> dict[str, Any]:
     forward, left = body_frame_displacement(start, end)
     return {
         "hz": physics.hz,
-        "solver_iterations": physics.solver_iterations,
+        "solver_iterations": physics.iterations_for(units),
         "mu_tangential": physics.mu_tangential,
         "mu_lateral": physics.mu_lateral,
         "forward_m": forward,

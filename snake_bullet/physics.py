@@ -4,8 +4,16 @@ Defaults come from the convergence study in ``docs/physics.md``: the
 rotation-invariant ``coulomb`` friction at μ_t/μ_l = 0.2/20 (ratio 100: at ratio 10 the
 paper's task is never learned, docs/physics.md#ratio-10-is-not-learned; the
 coefficients are scaled up so the body comes to rest within each step), 240 Hz,
-20 solver iterations, and a 0.3 s cosine move followed by a 0.2 s hold in each
-0.5 s control step.
+20 solver iterations for bodies of up to 9 units and 20 more per further unit, and a
+0.3 s cosine move followed by a 0.2 s hold in each 0.5 s control step.
+
+Why the iterations grow with the body: the joint servos are constraints of Bullet's
+iterative (projected Gauss-Seidel) solver, and a correction travels about one link per
+iteration.  With a fixed 20 iterations a body of 11 or more units has not converged by
+the end of the step: it still drifts ~1 mm and ~0.1° after the step at N = 11, and
+1 cm and 1° at N = 15, so steps stop being independent rigid motions (docs/cache.md,
+``benchmarks/validity.py``).  Up to 9 units the count is unchanged, so the paper runs
+are bit-identical.
 """
 
 from __future__ import annotations
@@ -17,6 +25,9 @@ from typing import Any
 from snake_bullet.errors import ConfigError, expected
 
 FRICTION_MODELS = ("coulomb", "native")
+#: Bodies up to this many units use ``solver_iterations`` as given; each further unit adds
+#: ``solver_iterations_per_unit`` (the paper's snake has 9).
+SOLVER_BASE_UNITS = 9
 
 #: Upper limits that keep one simulated control step bounded work.  At the measured
 #: ~8,500 substeps per CPU second (N = 9, docs/physics.md#table-s-simulation-speed),
@@ -42,8 +53,11 @@ class PhysicsConfig:
     mu_lateral: float = 20.0
     #: Physics rate (substeps per second).
     hz: float = 240.0
-    #: Constraint-solver iterations per substep.
+    #: Constraint-solver iterations per substep for a body of up to ``SOLVER_BASE_UNITS``.
     solver_iterations: int = 20
+    #: Extra iterations for every unit beyond ``SOLVER_BASE_UNITS`` (see the module doc);
+    #: 0 keeps the count fixed.
+    solver_iterations_per_unit: int = 20
     #: Control step (s): one head action per step.
     control_dt: float = 0.5
     #: Duration of the smooth move to the new target; the joints hold for the rest.
@@ -119,6 +133,19 @@ class PhysicsConfig:
                         seconds,
                     )
                 )
+        extra = self.solver_iterations_per_unit
+        if (
+            isinstance(extra, bool)
+            or not isinstance(extra, int)
+            or not 0 <= extra <= MAX_SOLVER_ITERATIONS
+        ):
+            raise ConfigError(
+                expected(
+                    "solver_iterations_per_unit",
+                    f"an integer in 0..{MAX_SOLVER_ITERATIONS}",
+                    extra,
+                )
+            )
         if self.mu_lateral <= self.mu_tangential:
             raise ConfigError(
                 expected("mu_lateral", f"> mu_tangential = {self.mu_tangential}", self.mu_lateral)
@@ -149,6 +176,11 @@ class PhysicsConfig:
     @property
     def substeps_per_control(self) -> int:
         return round(self.control_dt * self.hz)
+
+    def iterations_for(self, units: int) -> int:
+        """Solver iterations per substep for a body of ``units`` units."""
+        extra = max(0, units - SOLVER_BASE_UNITS) * self.solver_iterations_per_unit
+        return self.solver_iterations + extra
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -8,27 +8,41 @@ only on the start shape and the target shape.  The memo stores it per
 PyBullet world and persisted next to a hash of everything that affects the
 physics.  A changed parameter means a different file, never a stale hit.
 
-Validity: each primitive records the residual body speed at the end of the
-step; above ``max_residual_speed`` the cache refuses (the body still slides,
-so steps are not independent).  ``native`` friction is refused outright: its
-friction directions depend on the world heading (docs/physics.md, table R), so a
-displacement measured at one heading is wrong at another, and keying on a
-continuous heading would not be exact.
+Validity comes from the error, not from a speed (:class:`Validity`): after the step the
+joints keep holding for a short coast, and the head's drift over it, in position and
+heading, is the part of the motion that a primitive started from rest would miss.  A
+pair whose drift exceeds the bounds is refused, whether it was just simulated or read
+from disk; the bounds are part of the key.  ``native`` friction is refused outright:
+its friction directions depend on the world heading (docs/physics.md, table R), so a
+displacement measured at one heading is wrong at another.
+
+Mirror symmetry: the body and the friction law are symmetric under y → −y, so the
+pair ``(−shape, −target)`` moves by ``(dx, −dy, −dyaw)``.  Only the canonical member of
+each mirror couple (:func:`canonical_pair`) is simulated and stored; the other is
+derived.  :func:`canonical_pairs` turns a list of reachable pairs into the pairs a fill
+must simulate (``benchmarks/mirror.py`` checks the derivation on every N = 9 pair).
+
+The key (:func:`physics_key`) covers the URDF, the physics, the validity bounds, the
+source text of the simulation modules (:data:`SIMULATION_SOURCES`) and the PyBullet
+version, so an edit to the simulator or an upgrade never serves old primitives.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from snake_bullet.errors import CacheError, CorruptFileError
+from snake_bullet.errors import CacheError, ConfigError, CorruptFileError, expected
 from snake_bullet.generator import urdf_text
 from snake_bullet.io import read_checked_arrays, write_checked_arrays
 from snake_bullet.physics import PhysicsConfig
@@ -36,15 +50,71 @@ from snake_bullet.poses import Pose, relative
 from snake_bullet.unit import UnitSpec
 
 FORMAT = "primitives"
-VERSION = 1
+VERSION = 2
 #: Bump when the simulation of a primitive changes in a way the hash cannot see.
-PROTOCOL = "reset-restore-settle-cosine-v1"
-DEFAULT_MAX_RESIDUAL = 0.02  # m/s
+PROTOCOL = "reset-settle-cosine-coast-v2"
 #: The one friction model whose primitives are exact (rotation invariant).
 CACHE_FRICTION = "coulomb"
+#: Columns of a stored value: the displacement, then the validity measurements.
+COLUMNS = ("dx", "dy", "dyaw", "residual_speed", "drift", "turn")
+
+_PACKAGE = Path(__file__).resolve().parent
+#: Every module whose code changes what a primitive is.  The URDF text is hashed as
+#: such, so the generator is covered through its output.
+SIMULATION_SOURCES: tuple[Path, ...] = tuple(
+    _PACKAGE / f"{name}.py"
+    for name in (
+        "client",
+        "friction",
+        "physics",
+        "poses",
+        "primitives",
+        "trajectory",
+        "world",
+    )
+)
 
 Shape = tuple[int, ...]
 Key = tuple[Shape, Shape]
+#: ``(dx, dy, dyaw, residual speed m/s, drift m, turn rad)``
+Value = tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Validity:
+    """When a simulated step counts as a rigid-motion primitive.
+
+    After the step the joints hold their targets for ``coast_duration``; the head must
+    then have moved by at most ``max_drift`` and turned by at most ``max_turn``.  That
+    drift is what the next step, started from rest in the cache, would not see.  The
+    defaults bound the error of a 100-step composition by 100 × 5e-5 m = 5 mm plus the
+    lever of 100 × 5e-5 rad (0.29°) of heading over the path, below the 1 cm / 1°
+    fidelity target (docs/cache.md).
+    """
+
+    coast_duration: float = 0.1  # s
+    max_drift: float = 5e-5  # m
+    max_turn: float = 5e-5  # rad
+
+    def __post_init__(self) -> None:
+        for name in ("coast_duration", "max_drift", "max_turn"):
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or value <= 0
+            ):
+                raise ConfigError(expected(f"validity.{name}", "a finite number > 0", value))
+
+    def accepts(self, value: Value) -> bool:
+        return value[4] <= self.max_drift and value[5] <= self.max_turn
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+DEFAULT_VALIDITY = Validity()
 
 
 def default_cache_dir() -> Path:
@@ -54,12 +124,29 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "snake-bullet"
 
 
-def physics_key(spec: UnitSpec, units: int, physics: PhysicsConfig) -> str:
-    """Hash of everything that changes a primitive: URDF text, physics, protocol, format."""
+def simulation_source() -> str:
+    """The text of every simulation module, each prefixed by its name."""
+    return "".join(
+        f"== {path.name}\n{path.read_text(encoding='utf-8')}" for path in SIMULATION_SOURCES
+    )
+
+
+def pybullet_version() -> str:
+    return metadata.version("pybullet")
+
+
+def physics_key(
+    spec: UnitSpec, units: int, physics: PhysicsConfig, validity: Validity = DEFAULT_VALIDITY
+) -> str:
+    """Hash of everything that changes a primitive or its acceptance: URDF text, physics,
+    validity bounds, simulation source, PyBullet version, protocol and format."""
     payload = json.dumps(
         {
             "urdf": urdf_text(spec, units),
             "physics": physics.as_dict(),
+            "validity": validity.as_dict(),
+            "source": hashlib.sha256(simulation_source().encode()).hexdigest(),
+            "pybullet": pybullet_version(),
             "protocol": PROTOCOL,
             "version": VERSION,
         },
@@ -68,19 +155,58 @@ def physics_key(spec: UnitSpec, units: int, physics: PhysicsConfig) -> str:
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
+# -- mirror symmetry --------------------------------------------------------------------
+def mirror_pair(key: Key) -> Key:
+    """The mirror image of a step: every joint angle negated."""
+    shape, target = key
+    return tuple(-a for a in shape), tuple(-a for a in target)
+
+
+def canonical_pair(key: Key) -> tuple[Key, bool]:
+    """The member of ``key``'s mirror couple that is simulated, and whether ``key`` is
+    its mirror image (so its value is :func:`mirror_value` of the canonical one).
+
+    The canonical member is the lexicographically larger one, so a straight start's
+    first ``+`` step is canonical.  Only an all-zero pair (possible with a 0 action) is
+    its own mirror; it is canonical.
+    """
+    image = mirror_pair(key)
+    return (key, False) if key >= image else (image, True)
+
+
+def canonical_pairs(pairs: Iterable[Key]) -> list[Key]:
+    """The distinct canonical pairs that cover ``pairs``: what a fill must simulate."""
+    return sorted({canonical_pair(k)[0] for k in pairs})
+
+
+def mirror_value(value: Value) -> Value:
+    """The value of the mirrored pair: y and yaw change sign, magnitudes do not."""
+    dx, dy, dyaw, residual, drift, turn = value
+    return dx, -dy, -dyaw, residual, drift, turn
+
+
 def simulate_primitive(
-    world: Any, shape: Sequence[int], target: Sequence[int]
-) -> tuple[float, float, float, float]:
-    """One step from rest in ``shape`` to ``target``: ``(dx, dy, dyaw, residual speed)``."""
+    world: Any, shape: Sequence[int], target: Sequence[int], coast_duration: float
+) -> Value:
+    """One step from rest in ``shape`` to ``target``, then a coast that measures how
+    far the body still drifts: ``(dx, dy, dyaw, residual speed, drift, turn)``."""
     world.reset((0.0, 0.0, 0.0), shape)
     before = world.head_pose()
     world.step(target)
-    dx, dy, dyaw = relative(before, world.head_pose())
-    return dx, dy, dyaw, world.max_link_speed()
+    after = world.head_pose()
+    residual = world.max_link_speed()
+    world.hold(coast_duration)
+    cx, cy, cyaw = relative(after, world.head_pose())
+    dx, dy, dyaw = relative(before, after)
+    return dx, dy, dyaw, residual, math.hypot(cx, cy), abs(cyaw)
 
 
 class PrimitiveCache:
-    """In-memory memo with atomic, checksummed persistence."""
+    """In-memory memo with atomic, checksummed persistence.
+
+    ``entries`` holds canonical pairs only (:func:`canonical_pair`); :meth:`get` and
+    :meth:`missing` take any pair.
+    """
 
     def __init__(
         self,
@@ -88,7 +214,7 @@ class PrimitiveCache:
         units: int,
         physics: PhysicsConfig,
         cache_dir: str | os.PathLike[str] | None = None,
-        max_residual_speed: float = DEFAULT_MAX_RESIDUAL,
+        validity: Validity = DEFAULT_VALIDITY,
         notify: Callable[[str], None] | None = None,
     ) -> None:
         if physics.friction != CACHE_FRICTION:
@@ -98,12 +224,12 @@ class PrimitiveCache:
                 "heading); use --backend full"
             )
         self.spec, self.units, self.physics = spec, units, physics
-        self.max_residual_speed = max_residual_speed
-        self.key = physics_key(spec, units, physics)
+        self.validity = validity
+        self.key = physics_key(spec, units, physics, validity)
         directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
         self.path = directory / f"primitives-N{units}-{self.key[:16]}.sbc"
         self.notify = notify or (lambda message: print(message, file=sys.stderr))
-        self.entries: dict[Key, tuple[float, float, float, float]] = {}
+        self.entries: dict[Key, Value] = {}
         self.dirty = False
         self._world: Any = None
         self.misses = 0
@@ -122,73 +248,105 @@ class PrimitiveCache:
             if (
                 shapes.shape != targets.shape
                 or shapes.shape[1:] != (self.units,)
-                or values.shape != (len(shapes), 4)
+                or values.shape != (len(shapes), len(COLUMNS))
             ):
                 raise CorruptFileError(f"{self.path}: inconsistent array shapes")
+            keys = [
+                (tuple(a), tuple(b)) for a, b in zip(shapes.tolist(), targets.tolist(), strict=True)
+            ]
+            if any(canonical_pair(k)[1] for k in keys):
+                raise CorruptFileError(f"{self.path}: holds a non-canonical mirror pair")
         except (CorruptFileError, KeyError) as exc:
             self.notify(f"primitive cache {self.path} is corrupted ({exc}); rebuilding it")
             self.dirty = True
             return
-        for shape, target, value in zip(
-            shapes.tolist(), targets.tolist(), values.tolist(), strict=True
-        ):
-            dx, dy, dyaw, residual = value
-            self.entries[(tuple(shape), tuple(target))] = (dx, dy, dyaw, residual)
+        for key, value in zip(keys, values.tolist(), strict=True):
+            self.entries[key] = tuple(value)
 
     def save(self) -> Path | None:
         """Persist if anything changed (atomic, checksummed)."""
         if not self.dirty:
             return None
         keys = sorted(self.entries)
+        width = len(COLUMNS)
         shapes = np.array([k[0] for k in keys], dtype=np.int16).reshape(-1, self.units)
         targets = np.array([k[1] for k in keys], dtype=np.int16).reshape(-1, self.units)
-        values = np.array([self.entries[k] for k in keys], dtype=np.float64).reshape(-1, 4)
+        values = np.array([self.entries[k] for k in keys], dtype=np.float64).reshape(-1, width)
         write_checked_arrays(
             self.path,
             {"shapes": shapes, "targets": targets, "values": values},
             kind=FORMAT,
             version=VERSION,
-            meta={"key": self.key, "units": self.units, "physics": self.physics.as_dict()},
+            meta={
+                "key": self.key,
+                "units": self.units,
+                "physics": self.physics.as_dict(),
+                "validity": self.validity.as_dict(),
+                "columns": list(COLUMNS),
+            },
         )
         self.dirty = False
         return self.path
 
     # -- lookups ------------------------------------------------------------------
-    def _check(self, key: Key, value: tuple[float, float, float, float]) -> None:
-        if value[3] > self.max_residual_speed:
+    def _check(self, key: Key, value: Value) -> None:
+        """The validity criterion, applied to fresh and loaded entries alike."""
+        if not self.validity.accepts(value):
+            v = self.validity
             raise CacheError(
-                f"the body is still moving at {value[3]:.3g} m/s at the end of the step "
-                f"{key[0]} -> {key[1]} (cache limit {self.max_residual_speed:g} m/s): steps are "
-                "not independent rigid motions with these physics; use --backend full"
+                f"the step {key[0]} -> {key[1]} is not a rigid-motion primitive with these "
+                f"physics: {v.coast_duration:g} s after it the head still drifts "
+                f"{value[4]:.3g} m and turns {math.degrees(value[5]):.3g}° (cache limits "
+                f"{v.max_drift:g} m, {math.degrees(v.max_turn):.3g}°); raise "
+                "physics.solver_iterations or use --backend full"
             )
 
     def get(self, shape: Shape, target: Shape) -> Pose:
         """The head-frame displacement of one step, simulating it on a miss."""
-        key = (shape, target)
+        key, mirrored = canonical_pair((shape, target))
         value = self.entries.get(key)
         if value is None:
             if self._world is None:
                 from snake_bullet.world import World
 
                 self._world = World(self.units, self.spec, self.physics)
-            value = simulate_primitive(self._world, shape, target)
+            value = simulate_primitive(self._world, key[0], key[1], self.validity.coast_duration)
             self._check(key, value)
             self.entries[key] = value
             self.dirty = True
             self.misses += 1
+        else:
+            self._check(key, value)
+        if mirrored:
+            return value[0], -value[1], -value[2]
         return value[0], value[1], value[2]
 
     def missing(self, pairs: Iterable[Key]) -> list[Key]:
-        return [k for k in pairs if k not in self.entries]
+        """The canonical pairs still to simulate for ``pairs``, each once, in order."""
+        todo: dict[Key, None] = {}
+        for pair in pairs:
+            key = canonical_pair(pair)[0]
+            if key not in self.entries:
+                todo[key] = None
+        return list(todo)
 
-    def add(self, results: Iterable[tuple[Key, tuple[float, float, float, float]]]) -> None:
-        for key, value in results:
-            self._check(key, value)
-            self.entries[key] = value
+    def add(self, results: Iterable[tuple[Key, Value]]) -> None:
+        for pair, value in results:
+            key, mirrored = canonical_pair(pair)
+            stored = mirror_value(value) if mirrored else value
+            self._check(key, stored)
+            self.entries[key] = stored
             self.dirty = True
 
     def max_residual(self) -> float:
+        """Largest link speed at a step end (m/s), for information."""
         return max((v[3] for v in self.entries.values()), default=0.0)
+
+    def worst_drift(self) -> tuple[float, float]:
+        """Largest coast drift (m) and turn (rad) over the entries."""
+        drift = max((v[4] for v in self.entries.values()), default=0.0)
+        turn = max((v[5] for v in self.entries.values()), default=0.0)
+        return drift, turn
 
     def close(self) -> None:
         if self._world is not None:
@@ -203,15 +361,16 @@ class PrimitiveCache:
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(spec: UnitSpec, units: int, physics: PhysicsConfig) -> None:
+def _init_worker(spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float) -> None:
     from snake_bullet.world import World
 
     _WORKER["world"] = World(units, spec, physics)
+    _WORKER["coast"] = coast
 
 
-def _simulate_chunk(chunk: list[Key]) -> list[tuple[Key, tuple[float, float, float, float]]]:
-    world = _WORKER["world"]
-    return [(key, simulate_primitive(world, key[0], key[1])) for key in chunk]
+def _simulate_chunk(chunk: list[Key]) -> list[tuple[Key, Value]]:
+    world, coast = _WORKER["world"], _WORKER["coast"]
+    return [(key, simulate_primitive(world, key[0], key[1], coast)) for key in chunk]
 
 
 def fill(
@@ -221,13 +380,15 @@ def fill(
     progress: Callable[[int], None] | None = None,
     chunk_size: int = 16,
 ) -> int:
-    """Simulate every missing pair, in ``jobs`` worker processes; returns how many."""
+    """Simulate every missing canonical pair, in ``jobs`` worker processes; returns how
+    many were simulated (a mirror couple counts once)."""
     todo = cache.missing(pairs)
     if not todo:
         return 0
     chunks = [todo[i : i + chunk_size] for i in range(0, len(todo), chunk_size)]
+    coast = cache.validity.coast_duration
     if jobs <= 1:
-        _init_worker(cache.spec, cache.units, cache.physics)
+        _init_worker(cache.spec, cache.units, cache.physics, coast)
         try:
             for chunk in chunks:
                 cache.add(_simulate_chunk(chunk))
@@ -240,7 +401,9 @@ def fill(
 
         context = multiprocessing.get_context("spawn")
         with context.Pool(
-            jobs, initializer=_init_worker, initargs=(cache.spec, cache.units, cache.physics)
+            jobs,
+            initializer=_init_worker,
+            initargs=(cache.spec, cache.units, cache.physics, coast),
         ) as pool:
             for results in pool.imap_unordered(_simulate_chunk, chunks):
                 cache.add(results)

@@ -11,6 +11,12 @@ changes are part of the state.
 Angles are integers in degrees.  With integer actions every commanded angle is
 exactly on the action grid, so shapes can be used as exact dictionary keys (the
 primitive cache, the Markov check) and binned without tracking noise.
+
+Feasibility: :func:`count_reachable` gives the number of states and of distinct
+``(shape, target)`` pairs a straight start reaches, in closed form (walk counts on the
+head-angle grid), without expanding the graph; N = 15 has 213,588 pairs, N = 100 about
+4e29.  :meth:`ShapeGraph.expand_all` uses it to refuse at once a graph that cannot be
+held in memory (more than :data:`MAX_STATES` states) instead of expanding forever.
 """
 
 from __future__ import annotations
@@ -20,6 +26,11 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 from snake_bullet.errors import ConfigError, expected
+
+#: Largest graph :meth:`ShapeGraph.expand_all` builds by default: from straight, N = 18
+#: has 797,125 states and N = 19 1,542,841 (:func:`count_reachable`); a state costs
+#: about half a kilobyte.
+MAX_STATES = 1_000_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +67,42 @@ def propagate(state: PropagationState, delta: int) -> PropagationState:
 def within_limit(angles: Sequence[int], limit_deg: int) -> bool:
     """True when every commanded angle lies in the closed interval ±limit."""
     return all(-limit_deg <= a <= limit_deg for a in angles)
+
+
+def count_reachable(units: int, actions: Sequence[int], limit_deg: int) -> tuple[int, int]:
+    """``(states, pairs)`` that a straight start reaches, without expanding the graph.
+
+    From straight, a state is the window of the last ``units`` head angles (newest
+    first) and is determined by its angles.  Either the whole window lies after the
+    start (any walk of ``units − 1`` in-limit steps: all head angles reachable from 0
+    can start one), or the last ``j < units − 1`` steps are a walk from 0 and the rest
+    of the window is the zeros before the start; with a 0 action those are walks too.
+    Each state has one pair per in-limit action, i.e. per walk one step longer.  Cost:
+    O(units × grid × actions) big-integer additions.
+    """
+    steps = sorted({int(a) for a in actions})
+    limit = int(limit_deg)
+    levels, frontier = {0}, [0]
+    while frontier:
+        value = frontier.pop()
+        for delta in steps:
+            after = value + delta
+            if -limit <= after <= limit and after not in levels:
+                levels.add(after)
+                frontier.append(after)
+    grid = sorted(levels)
+
+    def walks(length: int, start: int | None = None) -> int:
+        counts = {g: 1 if start is None or g == start else 0 for g in grid}
+        for _ in range(length):
+            counts = {g: sum(counts.get(g - d, 0) for d in steps) for g in grid}
+        return sum(counts.values())
+
+    states, pairs = walks(units - 1), walks(units)
+    if 0 not in steps:
+        states += sum(walks(j, start=0) for j in range(units - 1))
+        pairs += sum(walks(j + 1, start=0) for j in range(units - 1))
+    return states, pairs
 
 
 class Propagation:
@@ -126,8 +173,20 @@ class ShapeGraph:
             self.next[node] = row
         return row
 
-    def expand_all(self, max_nodes: int | None = None) -> int:
-        """Breadth-first closure of every state reachable within the limits."""
+    def expand_all(self, max_nodes: int | None = MAX_STATES) -> int:
+        """Breadth-first closure of every state reachable within the limits.
+
+        More than ``max_nodes`` states (``None``: no limit) is refused; from a straight
+        start the refusal comes at once, from :func:`count_reachable`.
+        """
+        root = self.states[self.root]
+        if max_nodes is not None and not any(root.angles) and not any(root.pending):
+            count = count_reachable(root.units, self.actions, self.limit_deg)[0]
+            if count > max_nodes:
+                raise ConfigError(
+                    f"the propagation graph for {root.units} units has {count:,} reachable "
+                    f"states (at most {max_nodes:,} can be expanded); use fewer units"
+                )
         frontier = deque([self.root])
         seen = {self.root}
         while frontier:

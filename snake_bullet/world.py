@@ -78,7 +78,9 @@ class World(ClientOwner):
         client.setGravity(0.0, 0.0, -p.gravity)
         client.setTimeStep(p.dt)
         client.setPhysicsEngineParameter(
-            numSolverIterations=p.solver_iterations, numSubSteps=0, deterministicOverlappingPairs=1
+            numSolverIterations=p.iterations_for(self.units),
+            numSubSteps=0,
+            deterministicOverlappingPairs=1,
         )
         self.plane = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
         with quiet_stdout():
@@ -140,6 +142,12 @@ class World(ClientOwner):
             positionGains=[p.position_gain] * self.units,
             velocityGains=[p.velocity_gain] * self.units,
         )
+
+    def hold(self, duration: float) -> None:
+        """Keep the joints at their current targets for ``duration`` seconds (a coast)."""
+        if self._client is None:
+            raise ConfigError("this World is closed")
+        self._hold(round(duration * self.physics.hz))
 
     def _hold(self, substeps: int) -> None:
         zero = [0.0] * self.units

@@ -201,21 +201,23 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
     writes nothing. Mutation tried: printing ``len(pairs)`` as the entry count fails
     the first check."""
     from snake_bullet.backends import reachable_pairs
-    from snake_bullet.primitives import PrimitiveCache
+    from snake_bullet.primitives import PrimitiveCache, canonical_pairs
     from training.config import load_config
     from training.task import make_graph
 
     cache_dir = tmp_path / "cache"
     config = load_config(**{"robot.units": 2})
     path = PrimitiveCache(config.robot.spec, 2, config.physics, cache_dir, notify=print).path
-    reachable = len(reachable_pairs(make_graph(config)))
+    pairs = reachable_pairs(make_graph(config))
+    reachable, couples = len(pairs), len(canonical_pairs(pairs))
     argv = ("cache", "info", "--units", "2", "--cache-dir", str(cache_dir))
 
     code, out, err = run_cli(capfd, *argv)
     assert (code, err) == (0, "")
     assert out == (
-        f"cache file: {path}\nentries: 0 of {reachable} reachable\nmax residual speed: "
-        f"{0.0:.2e} m/s\n"
+        f"cache file: {path}\nentries: 0 of {couples} reachable mirror couples ({reachable} "
+        f"pairs)\nmax residual speed: {0.0:.2e} m/s; worst coast drift {0.0:.2e} m, turn "
+        f"{0.0:.2e} rad\n"
     )
     assert not cache_dir.exists()
 
@@ -223,8 +225,11 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
     filled = PrimitiveCache(config.robot.spec, 2, config.physics, cache_dir)
     code, out, err = run_cli(capfd, *argv)
     assert (code, err) == (0, "")
+    drift, turn = filled.worst_drift()
     assert out == (
-        f"cache file: {path}\nentries: {reachable} of {reachable} reachable\n"
-        f"max residual speed: {filled.max_residual():.2e} m/s\n"
+        f"cache file: {path}\nentries: {couples} of {couples} reachable mirror couples "
+        f"({reachable} pairs)\nmax residual speed: {filled.max_residual():.2e} m/s; worst "
+        f"coast drift {drift:.2e} m, turn {turn:.2e} rad\n"
     )
-    assert 0 < filled.max_residual() < filled.max_residual_speed
+    assert 2 * couples == reachable and len(filled) == couples
+    assert 0 < drift <= filled.validity.max_drift and 0 < turn <= filled.validity.max_turn

@@ -1,24 +1,37 @@
-"""The primitive cache against the continuous full simulation (issue: primitive cache).
+"""The primitive cache against the continuous full simulation.
 
 100 random in-limit head actions, run continuously on the full backend and composed from
-cached primitives: head position within 1 cm and yaw within 1° at every step.
+cached primitives.  The bounds sit a small factor (about 5x) above the measured errors,
+so they detect a cache of other physics, not only a broken one; each check has negative
+controls that must fail it: a backend that never moves, and a cache built with
+μ_t = 0.25 instead of 0.2.  N = 13 and 15 are measured by ``benchmarks/fidelity.py``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
+from functools import cache
 
 import numpy as np
 import pytest
 
-from snake_bullet.backends import CachedBackend, FullBackend
+from snake_bullet.backends import Backend, CachedBackend, FullBackend
 from snake_bullet.physics import PhysicsConfig
-from snake_bullet.poses import compose
+from snake_bullet.poses import Pose, compose
 from snake_bullet.primitives import PrimitiveCache
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
-from training.config import load_config
+from tests.fakes import constant_backend, learner_config
 from training.trainer import Trainer
+
+STEPS = 100
+START = (0.0, 0.0, math.pi)
+#: Worst head-position (m) and yaw (°) error over the 100 steps: measured, and the bound.
+#: Measured with `python -m pytest tests/test_fidelity.py` (pybullet 3.2.7), N = 3:
+#: 4.8e-8 m, 3.0e-5°; N = 9: 1.9e-5 m, 1.4e-3°; N = 11: 1.7e-5 m, 7.7e-4°.
+BOUNDS = {3: (2.5e-7, 1.5e-4), 9: (1e-4, 7e-3), 11: (1e-4, 4e-3)}
 
 
 def random_in_limit_actions(graph: ShapeGraph, steps: int, seed: int) -> list[int]:
@@ -32,46 +45,98 @@ def random_in_limit_actions(graph: ShapeGraph, steps: int, seed: int) -> list[in
     return actions
 
 
-@pytest.mark.parametrize("units", [3, 9])
-def test_cache_matches_continuous_simulation(units: int, tmp_path) -> None:
-    spec, physics = UnitSpec.from_urdf(), PhysicsConfig()
+@cache
+def full_run(units: int) -> tuple[ShapeGraph, tuple[int, ...], tuple[Pose, ...]]:
+    """The continuous reference: the graph, the actions and the head pose after each."""
     graph = ShapeGraph((0,) * units, (-5, 5), 25)
-    actions = random_in_limit_actions(graph, 100, seed=units)
-    start = (0.0, 0.0, math.pi)
-    full = FullBackend(spec, units, physics, graph, start)
-    cached = CachedBackend(PrimitiveCache(spec, units, physics, tmp_path), graph)
+    actions = random_in_limit_actions(graph, STEPS, seed=units)
+    full = FullBackend(UnitSpec.from_urdf(), units, PhysicsConfig(), graph, START)
     try:
         full.begin_trial()
-        node, pose = graph.root, full.world.head_pose()
-        worst_pos = worst_yaw = 0.0
+        poses = [full.world.head_pose()]
+        node = graph.root
         for action in actions:
-            pose = compose(pose, cached.transition(node, action))
             full.transition(node, action)
             node = graph.successors(node)[action]
-            x, y, yaw = full.world.head_pose()
+            poses.append(full.world.head_pose())
+    finally:
+        full.close()
+    return graph, tuple(actions), tuple(poses)
+
+
+def composition_error(units: int, backend: Callable[[ShapeGraph], Backend]) -> tuple[float, float]:
+    """Worst head-position (m) and yaw (°) difference between the composed ``backend``
+    displacements and the continuous full run."""
+    graph, actions, reference = full_run(units)
+    model = backend(graph)
+    try:
+        node, pose = graph.root, reference[0]
+        worst_pos = worst_yaw = 0.0
+        for action, (x, y, yaw) in zip(actions, reference[1:], strict=True):
+            pose = compose(pose, model.transition(node, action))
+            node = graph.successors(node)[action]
             worst_pos = max(worst_pos, math.hypot(x - pose[0], y - pose[1]))
             worst_yaw = max(worst_yaw, abs(math.remainder(yaw - pose[2], 2 * math.pi)))
     finally:
-        full.close()
-        cached.close()
-    assert worst_pos < 0.01, f"head position differs by {worst_pos:.4f} m"
-    assert math.degrees(worst_yaw) < 1.0, f"yaw differs by {math.degrees(worst_yaw):.3f} deg"
+        model.close()
+    return worst_pos, math.degrees(worst_yaw)
+
+
+def within_bounds(units: int, error: tuple[float, float]) -> bool:
+    pos_bound, yaw_bound = BOUNDS[units]
+    return error[0] <= pos_bound and error[1] <= yaw_bound
+
+
+def cached(tmp_path, units: int, physics: PhysicsConfig | None = None):
+    def make(graph: ShapeGraph) -> Backend:
+        cache = PrimitiveCache(UnitSpec.from_urdf(), units, physics or PhysicsConfig(), tmp_path)
+        return CachedBackend(cache, graph)
+
+    return make
+
+
+@pytest.mark.parametrize("units", [3, 9, 11])
+def test_cache_matches_continuous_simulation(units: int, tmp_path) -> None:
+    error = composition_error(units, cached(tmp_path, units))
+    assert within_bounds(units, error), f"head differs by {error[0]:.3g} m, {error[1]:.3g}°"
+    _, _, reference = full_run(units)
+    travelled = math.hypot(reference[-1][0] - reference[0][0], reference[-1][1] - reference[0][1])
+    assert travelled > 100 * BOUNDS[units][0]  # the run moved far beyond the bound
+
+
+@pytest.mark.parametrize("units", [3, 9, 11])
+def test_a_backend_that_never_moves_fails_the_check(units: int) -> None:
+    error = composition_error(units, lambda graph: constant_backend((0.0, 0.0, 0.0)))
+    assert not within_bounds(units, error)
+
+
+def test_a_cache_of_other_physics_fails_the_check(tmp_path) -> None:
+    """μ_t = 0.25 instead of 0.2: within the old 1 cm / 1° bounds at N = 3, not these."""
+    other = dataclasses.replace(PhysicsConfig(), mu_tangential=0.25)
+    error = composition_error(3, cached(tmp_path, 3, other))
+    assert not within_bounds(3, error)
+    assert error[0] < 0.01 and error[1] < 1.0  # what the old bounds let through
+
+
+def _learn(backend: str | Backend, tmp_path) -> Trainer:
+    config = learner_config(**{"learning.trials": 6, "task.goal": (-0.6, 0.6)})
+    if isinstance(backend, str):
+        trainer = Trainer(config.replace(backend=backend), cache_dir=str(tmp_path))
+    else:
+        trainer = Trainer(config, backend=backend)
+    with trainer:
+        trainer.learn()
+    return trainer
 
 
 def test_training_outcomes_agree_between_backends(tmp_path) -> None:
-    """A short seeded run: the same outcomes and step counts on both backends."""
-    config = load_config(
-        **{
-            "robot.units": 3,
-            "encoding.past": 2,
-            "learning.trials": 4,
-            "task.goal": [-1.0, 1.0],
-            "task.max_steps": 25,
-        }
+    """A short seeded run: the same outcomes, step counts, returns and Q-table on both
+    backends; a backend that never moves gives another history or Q-table (so the
+    comparison can fail)."""
+    cached_run, full_run_ = _learn("cached", tmp_path), _learn("full", tmp_path)
+    assert full_run_.history == cached_run.history
+    assert np.array_equal(full_run_.qtable.values, cached_run.qtable.values)
+    still = _learn(constant_backend((0.0, 0.0, 0.0)), tmp_path)
+    assert still.history != cached_run.history or not np.array_equal(
+        still.qtable.values, cached_run.qtable.values
     )
-    with Trainer(config, cache_dir=str(tmp_path)) as cached:
-        cached.learn()
-    with Trainer(config.replace(backend="full")) as full:
-        full.learn()
-    assert full.history.outcome == cached.history.outcome
-    assert full.history.steps == cached.history.steps

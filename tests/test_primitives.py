@@ -1,7 +1,8 @@
 """The primitive memo on real PyBullet physics, kept small (N = 2 or 3, a few primitives).
 
-Persistence, the physics key, corruption recovery, validity refusals, parallel
-fill, and the cache against the continuous full simulation.
+Persistence, the physics key (parameters, validity bounds, source code, PyBullet
+version), corruption and foreign-file recovery, validity refusals (fresh and loaded),
+mirror symmetry, parallel fill, and the cache against the continuous full simulation.
 """
 
 from __future__ import annotations
@@ -13,11 +14,24 @@ import os
 import numpy as np
 import pytest
 
+from snake_bullet import primitives
 from snake_bullet.backends import CachedBackend, FullBackend, make_backend, reachable_pairs
-from snake_bullet.errors import CacheError
+from snake_bullet.errors import CacheError, ConfigError
+from snake_bullet.io import write_checked_arrays
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import compose
-from snake_bullet.primitives import PrimitiveCache, fill, physics_key, simulate_primitive
+from snake_bullet.primitives import (
+    DEFAULT_VALIDITY,
+    PrimitiveCache,
+    Validity,
+    canonical_pair,
+    canonical_pairs,
+    fill,
+    mirror_pair,
+    mirror_value,
+    physics_key,
+    simulate_primitive,
+)
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
 from snake_bullet.world import World
@@ -56,12 +70,16 @@ def test_reachable_pairs():
 def test_miss_simulate_save_reload(spec, tmp_path):
     cache = _cache(spec, tmp_path)
     assert len(cache) == 0 and cache.save() is None  # nothing to write
-    pairs = _pairs(2, 4)
+    every = _pairs(2)
+    pairs = every[:4] + every[-2:]  # sorted: the last pairs mirror the first
+    canonical = canonical_pairs(pairs)
+    assert 0 < len(canonical) < len(pairs)  # the sample holds a mirror couple
     deltas = [cache.get(*p) for p in pairs]
-    assert cache.misses == 4 and len(cache) == 4
-    assert cache.get(*pairs[0]) == deltas[0] and cache.misses == 4  # a hit
+    assert cache.misses == len(canonical) and set(cache.entries) == set(canonical)
+    assert cache.get(*pairs[0]) == deltas[0] and cache.misses == len(canonical)  # a hit
     assert any(abs(d[0]) + abs(d[1]) > 1e-4 for d in deltas)  # the steps move the body
-    assert cache.max_residual() < 0.02
+    drift, turn = cache.worst_drift()
+    assert 0 < drift <= DEFAULT_VALIDITY.max_drift and 0 < turn <= DEFAULT_VALIDITY.max_turn
     path = cache.save()
     assert path == cache.path and path.parent == tmp_path
     assert path.name.startswith("primitives-N2-") and cache.key[:16] in path.name
@@ -82,6 +100,7 @@ PHYSICS_CHANGES = {
     "mu_lateral": 19.0,
     "hz": 480.0,
     "solver_iterations": 21,
+    "solver_iterations_per_unit": 19,
     "control_dt": 0.6,
     "move_duration": 0.29,
     "settle_duration": 0.15,
@@ -116,6 +135,11 @@ def test_physics_key_changes_with_every_parameter(spec, tmp_path):
         )
     for name, value in UNIT_CHANGES.items():
         keys[f"unit.{name}"] = physics_key(dataclasses.replace(spec, **{name: value}), 2, PHYSICS)
+    for name in ("coast_duration", "max_drift", "max_turn"):
+        changed = dataclasses.replace(
+            DEFAULT_VALIDITY, **{name: getattr(DEFAULT_VALIDITY, name) * 2}
+        )
+        keys[f"validity.{name}"] = physics_key(spec, 2, PHYSICS, changed)
     assert len({k[:16] for k in keys.values()}) == len(keys), keys  # the file name's prefix
     paths = {_cache(spec, tmp_path).path}
     for name, value in PHYSICS_CHANGES.items():
@@ -124,6 +148,36 @@ def test_physics_key_changes_with_every_parameter(spec, tmp_path):
             paths.add(_cache(spec, tmp_path, physics=changed).path)
     paths.add(_cache(spec, tmp_path, units=3).path)
     assert len(paths) == len(PHYSICS_CHANGES) + 1
+
+
+def test_every_simulation_module_is_hashed():
+    """A new module on the simulation path must be added to SIMULATION_SOURCES."""
+    names = {path.name for path in primitives.SIMULATION_SOURCES}
+    assert {"friction.py", "world.py", "trajectory.py", "primitives.py", "physics.py"} <= names
+    assert {"client.py", "poses.py"} <= names
+    assert all(path.is_file() for path in primitives.SIMULATION_SOURCES)
+
+
+def test_a_code_change_gives_a_new_key(spec, tmp_path, monkeypatch):
+    """Editing one simulation module (a copy of friction.py with one constant changed)
+    changes the key; an unchanged copy does not.  Mutation: drop "source" from the key
+    payload and this fails."""
+    base = physics_key(spec, 2, PHYSICS)
+    sources = list(primitives.SIMULATION_SOURCES)
+    index = [p.name for p in sources].index("friction.py")
+    copy = tmp_path / "friction.py"
+    copy.write_text(sources[index].read_text(encoding="utf-8"), encoding="utf-8")
+    sources[index] = copy
+    monkeypatch.setattr(primitives, "SIMULATION_SOURCES", tuple(sources))
+    assert physics_key(spec, 2, PHYSICS) == base  # the content is hashed, not the path
+    copy.write_text(copy.read_text(encoding="utf-8").replace("1.0 - 2.0", "1.0 - 2.00"))
+    assert physics_key(spec, 2, PHYSICS) != base
+
+
+def test_a_pybullet_upgrade_gives_a_new_key(spec, monkeypatch):
+    base = physics_key(spec, 2, PHYSICS)
+    monkeypatch.setattr(primitives, "pybullet_version", lambda: "9.9.9")
+    assert physics_key(spec, 2, PHYSICS) != base
 
 
 def test_a_changed_parameter_never_hits_a_stale_entry(spec, tmp_path):
@@ -176,16 +230,63 @@ def test_corrupted_file_is_reported_and_rebuilt(spec, tmp_path, damage):
     assert messages == []
 
 
-def test_a_file_of_other_physics_is_refused(spec, tmp_path):
-    other = _cache(spec, tmp_path, physics=dataclasses.replace(PHYSICS, gravity=9.0))
-    other.get(*_pairs(2, 1)[0])
-    other.save()
-    other.close()
+@pytest.mark.parametrize("foreign", ["physics", "units", "protocol", "validity"])
+def test_a_foreign_file_is_reported_and_rebuilt(spec, tmp_path, monkeypatch, foreign):
+    """A file written for other physics, another N, another protocol or other validity
+    bounds, renamed into place, is never used: one line, then rebuilt."""
+    kwargs: dict = {}
+    if foreign == "physics":
+        kwargs["physics"] = dataclasses.replace(PHYSICS, gravity=9.0)
+    elif foreign == "validity":
+        kwargs["validity"] = Validity(max_drift=1.0)
+    units = 3 if foreign == "units" else 2
+    with monkeypatch.context() as patch:
+        if foreign == "protocol":
+            patch.setattr(primitives, "PROTOCOL", "some-other-protocol")
+        other = _cache(spec, tmp_path, units=units, **kwargs)
+        pair = _pairs(units, 1)[0]
+        other.get(*pair)
+        other.save()
+        other.close()
     mine = _cache(spec, tmp_path)
+    assert other.path != mine.path
     os.replace(other.path, mine.path)  # someone renamed a file
     messages: list[str] = []
-    assert len(_cache(spec, tmp_path, messages=messages)) == 0
-    assert len(messages) == 1 and "physics key mismatch" in messages[0]
+    rebuilt = _cache(spec, tmp_path, messages=messages)
+    assert len(rebuilt) == 0 and rebuilt.dirty
+    assert len(messages) == 1 and "\n" not in messages[0]
+    assert "physics key mismatch" in messages[0] and "rebuilding" in messages[0]
+
+
+@pytest.mark.parametrize("content", ["another-kind", "old-version", "non-canonical", "noise"])
+def test_a_malformed_file_is_reported_and_rebuilt(spec, tmp_path, content):
+    path = _cache(spec, tmp_path).path
+    pair = _pairs(2, 1)[0]
+    key = physics_key(spec, 2, PHYSICS)
+    shapes = np.array([pair[0]], dtype=np.int16)
+    targets = np.array([pair[1]], dtype=np.int16)
+    values = np.zeros((1, len(primitives.COLUMNS)))
+    arrays = {"shapes": shapes, "targets": targets, "values": values}
+    meta = {"key": key}
+    if content == "another-kind":
+        write_checked_arrays(path, arrays, kind="qtable", version=primitives.VERSION, meta=meta)
+    elif content == "old-version":
+        arrays["values"] = np.zeros((1, 4))
+        write_checked_arrays(path, arrays, kind=primitives.FORMAT, version=1, meta=meta)
+    elif content == "non-canonical":
+        image = mirror_pair(canonical_pair(pair)[0])
+        arrays["shapes"] = np.array([image[0]], dtype=np.int16)
+        arrays["targets"] = np.array([image[1]], dtype=np.int16)
+        write_checked_arrays(
+            path, arrays, kind=primitives.FORMAT, version=primitives.VERSION, meta=meta
+        )
+    else:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(bytes(range(256)) * 4)
+    messages: list[str] = []
+    rebuilt = _cache(spec, tmp_path, messages=messages)
+    assert len(rebuilt) == 0 and rebuilt.dirty
+    assert len(messages) == 1 and "\n" not in messages[0] and "rebuilding" in messages[0]
 
 
 # -- validity refusals ------------------------------------------------------------------------
@@ -199,12 +300,15 @@ def test_native_friction_is_refused(spec, tmp_path):
         )
 
 
-def test_residual_speed_threshold_refuses(spec, tmp_path):
+@pytest.mark.parametrize("bound", ["max_drift", "max_turn"])
+def test_the_drift_criterion_refuses(spec, tmp_path, bound):
+    """Each bound alone refuses a step whose coast drift exceeds it (the measured drift
+    at N = 2 is ~1e-12 m and ~1e-10 rad, so a 1e-15 bound must trip)."""
     pair = _pairs(2, 1)[0]
-    cache = _cache(spec, tmp_path, max_residual_speed=1e-12)
+    cache = _cache(spec, tmp_path, validity=Validity(**{bound: 1e-15}))
     with pytest.raises(CacheError, match="--backend full") as info:
         cache.get(*pair)
-    assert "still moving" in str(info.value)
+    assert "still drifts" in str(info.value)
     assert len(cache) == 0 and not cache.dirty  # nothing stored
     with pytest.raises(CacheError, match="--backend full"):
         fill(cache, [pair])
@@ -212,15 +316,86 @@ def test_residual_speed_threshold_refuses(spec, tmp_path):
     cache.close()
 
 
+def test_loaded_entries_meet_the_same_criterion(spec, tmp_path):
+    """An entry on disk that violates the bounds of the key it was filed under (written
+    by a buggy or older writer) is refused on use, like a fresh one.  Mutation: skip
+    the check on a hit and this fails."""
+    strict = Validity(max_drift=1e-15)
+    pair = canonical_pair(_pairs(2, 1)[0])[0]
+    loose = _cache(spec, tmp_path / "loose")
+    loose.get(*pair)
+    forged = _cache(spec, tmp_path, validity=strict)
+    forged.entries = dict(loose.entries)  # bypasses the check, as a foreign writer would
+    forged.dirty = True
+    forged.save()
+    loaded = _cache(spec, tmp_path, validity=strict)
+    assert loaded.entries == loose.entries  # the file itself is sound
+    with pytest.raises(CacheError, match="still drifts"):
+        loaded.get(*pair)
+    with pytest.raises(CacheError, match="still drifts"):
+        loaded.get(*mirror_pair(pair))
+    loose.close()
+
+
+def test_validity_bounds_are_validated():
+    for name in ("coast_duration", "max_drift", "max_turn"):
+        for bad in (0.0, -1.0, math.nan, math.inf, True, "1"):
+            with pytest.raises(ConfigError, match=name):
+                Validity(**{name: bad})
+
+
+# -- mirror symmetry --------------------------------------------------------------------------
+def test_canonical_pairs_halve_the_reachable_set():
+    pairs = _pairs(5)
+    canonical = canonical_pairs(pairs)
+    assert len(canonical) * 2 == len(pairs)  # no pair is its own mirror with ±5 actions
+    assert set(pairs) == set(canonical) | {mirror_pair(k) for k in canonical}
+    for key in pairs:
+        chosen, mirrored = canonical_pair(key)
+        assert (chosen == key) != mirrored and chosen == canonical_pair(mirror_pair(key))[0]
+    assert canonical_pair(((0, 0), (0, 0))) == (((0, 0), (0, 0)), False)  # a 0 action
+
+
+def test_mirrored_pairs_are_derived_exactly(spec):
+    """The derived value of a mirror image equals its simulation to rounding (measured
+    max 4.8e-14 over all N = 3 couples; bound 1e-12).  Mutation: derive the image with
+    +dy and this fails by millimetres.  Every N = 9 pair: benchmarks/mirror.py."""
+    couples = canonical_pairs(_pairs(3))[::4]
+    world = World(3, spec, PHYSICS)
+    sideways = 0.0
+    try:
+        for key in couples:
+            derived = mirror_value(simulate_primitive(world, *key, 0.1))
+            simulated = simulate_primitive(world, *mirror_pair(key), 0.1)
+            sideways = max(sideways, abs(simulated[1]))
+            assert max(abs(a - b) for a, b in zip(derived, simulated, strict=True)) < 1e-12
+    finally:
+        world.close()
+    assert sideways > 1e-3  # dy is not trivially zero, so its sign is tested
+
+
+def test_the_cache_serves_a_mirror_image_from_its_canonical_entry(spec, tmp_path):
+    cache = _cache(spec, tmp_path)
+    pair = _pairs(2, 1)[0]
+    image = mirror_pair(pair)
+    dx, dy, dyaw = cache.get(*pair)
+    assert cache.get(*image) == (dx, -dy, -dyaw) and cache.misses == 1 and len(cache) == 1
+    assert cache.missing([pair, image]) == []
+    cache.close()
+
+
 # -- parallel fill ------------------------------------------------------------------------------
 def test_parallel_fill_is_bit_identical(spec, tmp_path):
-    pairs = _pairs(2, 12)
+    every = _pairs(2)
+    pairs = every[:8] + every[-4:]
     serial = _cache(spec, tmp_path / "serial")
     progress: list[int] = []
-    assert fill(serial, pairs, jobs=1, progress=progress.append, chunk_size=5) == 12
-    assert progress == [5, 5, 2]
+    todo = len(canonical_pairs(pairs))
+    assert todo == 8  # 12 pairs, 4 mirror couples among them
+    assert fill(serial, pairs, jobs=1, progress=progress.append, chunk_size=5) == todo
+    assert progress == [5, 3]
     parallel = _cache(spec, tmp_path / "parallel")
-    assert fill(parallel, pairs, jobs=2, chunk_size=3) == 12
+    assert fill(parallel, pairs, jobs=2, chunk_size=3) == todo
     assert parallel.entries == serial.entries
     assert fill(parallel, pairs, jobs=2) == 0  # nothing missing
 
@@ -285,11 +460,13 @@ def test_cached_matches_full_every_step(spec, tmp_path, initial, start, pattern)
         # PrimitiveCache.get rounding dyaw to float32 passes the loop, fails here.
         first, succ = actions[0], graph.successors(graph.root)[actions[0]]
         shapes = graph.states[graph.root].angles, graph.states[succ].angles
+        key, mirrored = canonical_pair(shapes)
         with World(3, spec, PHYSICS) as world:
-            fresh = simulate_primitive(world, *shapes)
-        assert cached.transition(graph.root, first) == fresh[:3]
+            fresh = simulate_primitive(world, *key, DEFAULT_VALIDITY.coast_duration)
+        expected = (mirror_value(fresh) if mirrored else fresh)[:3]
+        assert cached.transition(graph.root, first) == expected
         misses = cached.cache.misses
-        assert cached.transition(graph.root, first) == fresh[:3]
+        assert cached.transition(graph.root, first) == expected
         assert cached.cache.misses == misses
     finally:
         full.close()

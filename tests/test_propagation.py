@@ -7,11 +7,14 @@ import itertools
 import numpy as np
 import pytest
 
+from snake_bullet.backends import reachable_pairs
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import (
+    MAX_STATES,
     Propagation,
     PropagationState,
     ShapeGraph,
+    count_reachable,
     parse_action_string,
     propagate,
     within_limit,
@@ -175,6 +178,35 @@ def test_expand_all_max_nodes():
     with pytest.raises(ConfigError, match="at most 100"):
         graph.expand_all(max_nodes=100)
     assert ShapeGraph((0,) * 5, ACTIONS, LIMIT).expand_all(max_nodes=153) == 153
+
+
+@pytest.mark.parametrize("actions", [(-5, 5), (-5, 0, 5), (-10, -5, 5, 10), (5,), (-10, 5)])
+@pytest.mark.parametrize("limit", [25, 15])
+@pytest.mark.parametrize("units", [1, 2, 3, 6])
+def test_count_reachable_matches_the_expansion(actions, limit, units):
+    graph = ShapeGraph((0,) * units, actions, limit)
+    states = graph.expand_all()
+    assert count_reachable(units, actions, limit) == (states, len(reachable_pairs(graph)))
+
+
+@pytest.mark.parametrize(
+    ("units", "pairs"),
+    [(9, 4108), (11, 15334), (13, 57230), (15, 213588), (17, 797124)],
+)
+def test_count_reachable_regression(units, pairs):
+    """The pair counts that `reachable_pairs` gave for these N (issue 10's table)."""
+    assert count_reachable(units, ACTIONS, LIMIT)[1] == pairs
+
+
+def test_an_unexpandable_graph_is_refused_at_once():
+    """N = 100 has ~2e29 states: refused before a single expansion (it looped forever)."""
+    graph = ShapeGraph((0,) * 100, ACTIONS, LIMIT)
+    with pytest.raises(ConfigError, match=r"100 units has .* reachable states"):
+        graph.expand_all()
+    assert len(graph) == 1 and graph.next == [None]
+    with pytest.raises(ConfigError, match="at most 1,000,000"):
+        reachable_pairs(ShapeGraph((0,) * 19, ACTIONS, LIMIT))
+    assert count_reachable(18, ACTIONS, LIMIT)[0] <= MAX_STATES
 
 
 def test_graph_refuses_an_out_of_limit_start():

@@ -159,6 +159,7 @@ PHYSICS_FIELDS = (
     "mu_lateral",
     "hz",
     "solver_iterations",
+    "solver_iterations_per_unit",
     "control_dt",
     "move_duration",
     "settle_duration",

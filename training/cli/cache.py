@@ -66,11 +66,15 @@ def _fill(args: argparse.Namespace) -> int:
 
 def _info(args: argparse.Namespace) -> int:
     from snake_bullet.backends import reachable_pairs
+    from snake_bullet.primitives import canonical_pairs
 
     _, cache, graph = _cache(args)
     pairs = reachable_pairs(graph)
+    couples = len(canonical_pairs(pairs))
+    drift, turn = cache.worst_drift()
     print(
-        f"cache file: {cache.path}\nentries: {len(cache)} of {len(pairs)} reachable\n"
-        f"max residual speed: {cache.max_residual():.2e} m/s"
+        f"cache file: {cache.path}\nentries: {len(cache)} of {couples} reachable mirror "
+        f"couples ({len(pairs)} pairs)\nmax residual speed: {cache.max_residual():.2e} m/s; "
+        f"worst coast drift {drift:.2e} m, turn {turn:.2e} rad"
     )
     return 0

@@ -1,0 +1,107 @@
+"""The cached backend against ``--backend full`` at long chain lengths.
+
+For every N in ``--units`` (default 11, 13, 15): 100 random in-limit head actions
+(seed N, as in ``tests/test_fidelity.py``), run continuously on the full backend and
+composed from primitives of a fresh cache.  Prints the worst head-position and yaw error
+over the run, against the 1 cm / 1° target, the distance travelled, and the wall time
+of each part.  N = 11 is also a test (``tests/test_fidelity.py``).
+
+Usage::
+
+    python benchmarks/fidelity.py [--units 11 13 15] [--steps 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+import time
+
+import numpy as np
+
+from snake_bullet.backends import CachedBackend, FullBackend
+from snake_bullet.physics import PhysicsConfig
+from snake_bullet.poses import compose
+from snake_bullet.primitives import PrimitiveCache
+from snake_bullet.propagation import ShapeGraph
+from snake_bullet.unit import UnitSpec
+
+START = (0.0, 0.0, math.pi)
+
+
+def random_in_limit_actions(graph: ShapeGraph, steps: int, seed: int) -> list[int]:
+    rng = np.random.default_rng(seed)
+    node, actions = graph.root, []
+    for _ in range(steps):
+        options = [a for a, succ in enumerate(graph.successors(node)) if succ >= 0]
+        action = int(rng.choice(options))
+        actions.append(action)
+        node = graph.successors(node)[action]
+    return actions
+
+
+def compare(units: int, steps: int, cache_dir: str) -> dict[str, float]:
+    spec, physics = UnitSpec.from_urdf(), PhysicsConfig()
+    graph = ShapeGraph((0,) * units, (-5, 5), 25)
+    actions = random_in_limit_actions(graph, steps, seed=units)
+    started = time.perf_counter()
+    full = FullBackend(spec, units, physics, graph, START)
+    try:
+        full.begin_trial()
+        reference = [full.world.head_pose()]
+        node = graph.root
+        for action in actions:
+            full.transition(node, action)
+            node = graph.successors(node)[action]
+            reference.append(full.world.head_pose())
+    finally:
+        full.close()
+    full_s = time.perf_counter() - started
+    started = time.perf_counter()
+    cached = CachedBackend(PrimitiveCache(spec, units, physics, cache_dir), graph)
+    try:
+        node, pose = graph.root, reference[0]
+        worst_pos = worst_yaw = 0.0
+        for action, (x, y, yaw) in zip(actions, reference[1:], strict=True):
+            pose = compose(pose, cached.transition(node, action))
+            node = graph.successors(node)[action]
+            worst_pos = max(worst_pos, math.hypot(x - pose[0], y - pose[1]))
+            worst_yaw = max(worst_yaw, abs(math.remainder(yaw - pose[2], 2 * math.pi)))
+        simulated = cached.cache.misses
+    finally:
+        cached.close()
+    return {
+        "pos": worst_pos,
+        "yaw": math.degrees(worst_yaw),
+        "travelled": math.dist(reference[0][:2], reference[-1][:2]),
+        "full_s": full_s,
+        "cached_s": time.perf_counter() - started,
+        "primitives": simulated,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--units", type=int, nargs="+", default=[11, 13, 15])
+    parser.add_argument("--steps", type=int, default=100)
+    args = parser.parse_args()
+    print(
+        "| N | solver iterations | worst position m | worst yaw ° | within 1 cm, 1° | "
+        "net travel m | full s | cached s (primitives simulated) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for units in args.units:
+        with tempfile.TemporaryDirectory(prefix="snake_bullet_fidelity_") as cache_dir:
+            row = compare(units, args.steps, cache_dir)
+        ok = "yes" if row["pos"] <= 0.01 and row["yaw"] <= 1.0 else "**no**"
+        print(
+            f"| {units} | {PhysicsConfig().iterations_for(units)} | {row['pos']:.2e} | "
+            f"{row['yaw']:.2e} | {ok} | {row['travelled']:.3f} | {row['full_s']:.1f} | "
+            f"{row['cached_s']:.1f} ({row['primitives']}) |",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""Mirror symmetry on every reachable pair: derived vs simulated primitives.
+
+The body and the friction law are symmetric under y → −y, so the cache simulates one
+member of each mirror couple and derives the other as ``(dx, −dy, −dyaw)``
+(:func:`snake_bullet.primitives.mirror_value`).  This script simulates *both* members of
+every couple reachable at N = ``--units`` (default 9: 4,108 pairs) and prints the worst
+difference between the derived and the simulated value, per column, and the worst coast
+drift and turn over all pairs (the validity criterion on the whole reachable set).
+
+Usage::
+
+    python benchmarks/mirror.py [--units 9] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import time
+
+from snake_bullet.backends import reachable_pairs
+from snake_bullet.primitives import (
+    COLUMNS,
+    DEFAULT_VALIDITY,
+    Key,
+    canonical_pairs,
+    mirror_pair,
+    mirror_value,
+    simulate_primitive,
+)
+from snake_bullet.propagation import ShapeGraph
+
+_WORLD: dict[str, object] = {}
+
+
+def _init(units: int) -> None:
+    from snake_bullet.world import World
+
+    _WORLD["world"] = World(units)
+
+
+def _difference(key: Key) -> list[float]:
+    world = _WORLD["world"]
+    coast = DEFAULT_VALIDITY.coast_duration
+    derived = mirror_value(simulate_primitive(world, key[0], key[1], coast))
+    simulated = simulate_primitive(world, *mirror_pair(key), coast)
+    differences = [abs(a - b) for a, b in zip(derived, simulated, strict=True)]
+    drift, turn = max(derived[4], simulated[4]), max(derived[5], simulated[5])
+    return [*differences, abs(simulated[1]), drift, turn]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--units", type=int, default=9)
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+    pairs = reachable_pairs(ShapeGraph((0,) * args.units, (-5, 5), 25))
+    couples = canonical_pairs(pairs)
+    started = time.perf_counter()
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(args.jobs, initializer=_init, initargs=(args.units,)) as pool:
+        rows = pool.map(_difference, couples, chunksize=32)
+    worst = [max(r[i] for r in rows) for i in range(len(COLUMNS) + 3)]
+    print(
+        f"N = {args.units}: {len(pairs):,} reachable pairs, {len(couples):,} mirror couples, "
+        f"both members simulated in {time.perf_counter() - started:.0f} s ({args.jobs} jobs)"
+    )
+    print("| column | worst derived − simulated |\n|---|---|")
+    for name, value in zip(COLUMNS, worst, strict=False):
+        print(f"| {name} | {value:.2e} |")
+    print(f"\nlargest |dy| among the mirror images: {worst[-3]:.3g} m (the sign flip is tested)")
+    print(
+        f"validity over all {len(pairs):,} pairs: worst drift {worst[-2]:.2e} m, worst turn "
+        f"{worst[-1]:.2e} rad (bounds {DEFAULT_VALIDITY.max_drift:g} m, "
+        f"{DEFAULT_VALIDITY.max_turn:g} rad)"
+    )
+
+
+if __name__ == "__main__":
+    main()
