@@ -304,7 +304,7 @@ def report(results: dict[str, Any]) -> str:
     ]
     by_key = {(r["hz"], r["solver_iterations"]): r for r in results["convergence"]}
     pair_rows = []
-    for iterations in ITERATIONS:
+    for iterations in sorted({r["solver_iterations"] for r in results["convergence"]}):
         a, b = by_key.get((240.0, iterations)), by_key.get((480.0, iterations))
         if a and b:
             gap = math.dist((a["forward_m"], a["left_m"]), (b["forward_m"], b["left_m"]))

@@ -298,7 +298,7 @@ class PrimitiveCache:
                 f"physics: {v.coast_duration:g} s after it the head still drifts "
                 f"{value[4]:.3g} m and turns {math.degrees(value[5]):.3g}° (cache limits "
                 f"{v.max_drift:g} m, {math.degrees(v.max_turn):.3g}°); raise "
-                "physics.solver_iterations or use --backend full"
+                "physics.solver_iterations(_per_unit) or use --backend full"
             )
 
     def get(self, shape: Shape, target: Shape) -> Pose:
