@@ -193,6 +193,8 @@ CASES: tuple[Case, ...] = (
             **{"task.joint_limit_deg": 0}),
     _config("task-limit-180", "task.joint_limit_deg = 180", "task.joint_limit_deg",
             **{"task.joint_limit_deg": 180}),
+    _config("task-limit-past-robot", "task.joint_limit_deg past the robot's", "robot's joint limit",
+            **{"task.joint_limit_deg": 30}),
     _config("edges-not-increasing", "bin edges not increasing", "strictly increasing",
             **{"encoding.distance_edges": [0.0, 1.0, 0.5, 1.5, 2.0, 2.5]}),
     _config("regions-disagree", "region count ≠ edges", "encoding.distance_regions",
