@@ -158,10 +158,10 @@ def test_train_and_rollout_share_the_fallback(capsys, monkeypatch, tmp_path: Pat
     assert seen == ["full"]
 
 
-def test_the_unit_urdf_is_read_once_per_config(monkeypatch) -> None:
-    """Mutation tried: ``RobotConfig.spec`` as a plain ``property`` re-reads the URDF
-    on every use (the count goes well past 1)."""
-    calls = []
+@pytest.fixture
+def urdf_reads(monkeypatch) -> list[object]:
+    """Every ``UnitSpec.from_urdf`` call from now on, by the path it was given."""
+    calls: list[object] = []
     real = UnitSpec.from_urdf.__func__  # type: ignore[attr-defined]
 
     def counting(cls: type[UnitSpec], path: object = None) -> UnitSpec:
@@ -169,6 +169,13 @@ def test_the_unit_urdf_is_read_once_per_config(monkeypatch) -> None:
         return real(cls, path)
 
     monkeypatch.setattr(UnitSpec, "from_urdf", classmethod(counting))
+    return calls
+
+
+def test_the_unit_urdf_is_read_once_per_config(urdf_reads: list[object]) -> None:
+    """Mutation tried: ``RobotConfig.spec`` as a plain ``property`` re-reads the URDF
+    on every use (the count goes well past 1)."""
+    calls = urdf_reads
     config = learner_config(**{"learning.trials": 2})
     calls.clear()
     with Trainer(config, backend=FakeBackend(lambda n, a: (0.05, 0.0, 0.0))) as trainer:
@@ -182,21 +189,15 @@ def test_the_unit_urdf_is_read_once_per_config(monkeypatch) -> None:
 
 
 @pytest.mark.parametrize("backend", ["cached", "full"])
-def test_rollout_reads_the_unit_urdf_once(monkeypatch, tmp_path: Path, backend: str) -> None:
+def test_rollout_reads_the_unit_urdf_once(
+    urdf_reads: list[object], tmp_path: Path, backend: str
+) -> None:
     """``snake-bullet rollout`` resolves the unit once and hands it to the simulation
     (and the GIF).  Mutation tried: the CLI not passing ``spec`` to
     ``cached_rollout``, which then reads the URDF a second time."""
-    calls = []
-    real = UnitSpec.from_urdf.__func__  # type: ignore[attr-defined]
-
-    def counting(cls: type[UnitSpec], path: object = None) -> UnitSpec:
-        calls.append(path)
-        return real(cls, path)
-
-    monkeypatch.setattr(UnitSpec, "from_urdf", classmethod(counting))
     argv = ["rollout", "--units", "2", "--actions", "+", "--backend", backend]
     assert main([*argv, "--cache-dir", str(tmp_path)]) == 0
-    assert len(calls) == 1
+    assert len(urdf_reads) == 1
 
 
 def _toml(tmp_path: Path, text: str) -> str:
