@@ -16,6 +16,11 @@ mid-trial state in ``ints``/``floats``; :class:`CompiledLoop` supplies it from
 Python (``rng.random``, ``graph.successors``, ``backend.transition``) and calls
 again, and the step is redone from the top.  A run that meets a missing
 primitive therefore equals a run on a pre-filled cache.
+
+The module stays whole past 400 lines on purpose: :func:`run_kernel` and
+:class:`CompiledLoop` are two halves of one protocol, the layout of the state
+arrays (the ``I_*``, ``F_*``, ``P_*`` and ``S_*`` indices and the exit codes).
+Split, that layout would be defined in one file and relied on in another.
 """
 
 from __future__ import annotations
