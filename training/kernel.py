@@ -88,7 +88,7 @@ def _q(
     return hvals[j] if hkeys[j] == i else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_kernel(
     ints: np.ndarray,
     floats: np.ndarray,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,20 @@ import numpy as np
 
 from snake_bullet.io import atomic_write_bytes
 from snake_bullet.poses import body_points
+
+
+def _import() -> None:
+    from matplotlib import colormaps, patches  # noqa: F401
+    from matplotlib.backends import backend_agg  # noqa: F401
+    from matplotlib.figure import Figure  # noqa: F401
+
+
+def import_in_background() -> threading.Thread:
+    """Start importing matplotlib on a thread (a second of a warm run's fixed cost):
+    the compiled trial loop releases the GIL, so both cores work."""
+    thread = threading.Thread(target=_import, name="import-matplotlib", daemon=True)
+    thread.start()
+    return thread
 
 
 def _figure(width: float, height: float) -> Any:

@@ -24,6 +24,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -57,6 +58,35 @@ def history_csv(history: History) -> str:
     ):
         out.write(f"{i},{OUTCOMES[o]},{s},{r:g}\n")
     return out.getvalue()
+
+
+class _Writer:
+    """At most one background write at a time, on a plain (non-daemon) thread, so an
+    exiting interpreter still finishes it; its exception is raised by :meth:`wait`."""
+
+    def __init__(self) -> None:
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+
+    def start(self, write: Callable[[], None]) -> None:
+        self.wait()
+
+        def target() -> None:
+            try:
+                write()
+            except BaseException as exc:  # re-raised in the owning thread
+                self._error = exc
+
+        self._thread = threading.Thread(target=target, name="checkpoint-writer")
+        self._thread.start()
+
+    def wait(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
 
 
 class Run:
@@ -97,6 +127,7 @@ class Run:
                 f"cannot write run directory {str(self.dir)!r}: {exc.strerror or exc}"
             ) from None
         self.resume = resume
+        self._writer = _Writer()
 
     @classmethod
     def open_existing(cls, directory: str | Path) -> Run:
@@ -138,16 +169,38 @@ class Run:
             raise
 
     # -- checkpoints --------------------------------------------------------------
-    def save_checkpoint(self, trainer: Trainer, path: Path | None = None) -> None:
-        arrays, meta = trainer.state_arrays()
-        write_checked_arrays(
-            path or self.checkpoint,
-            arrays,
-            kind=CHECKPOINT_KIND,
-            version=CHECKPOINT_VERSION,
-            meta=meta,
-        )
+    def save_checkpoint(
+        self, trainer: Trainer, path: Path | None = None, *, background: bool = False
+    ) -> None:
+        """Snapshot the trainer now and write it atomically.
+
+        ``background`` hands the write (serialising, checksum, two fsyncs: most of a
+        checkpoint's cost) to :class:`_Writer` and returns; learning goes on while the
+        disk syncs.  Writes stay in order and at most one is in flight, so after a
+        kill the file on disk is the last or the one before the last requested;
+        :meth:`flush` waits for it.
+        """
+        arrays, meta = trainer.state_arrays()  # copies: the trainer may go on at once
+
+        def write() -> None:
+            write_checked_arrays(
+                path or self.checkpoint,
+                arrays,
+                kind=CHECKPOINT_KIND,
+                version=CHECKPOINT_VERSION,
+                meta=meta,
+            )
+
+        self._writer.wait()
+        if background:
+            self._writer.start(write)
+        else:
+            write()
         trainer.backend.save()  # the primitives simulated so far survive a kill too
+
+    def flush(self) -> None:
+        """Wait for a background checkpoint write (and raise its error, if it failed)."""
+        self._writer.wait()
 
     def load_checkpoint(self, trainer: Trainer) -> None:
         arrays, meta = read_checked_arrays(
@@ -268,14 +321,16 @@ def train(
         def on_chunk(t: Trainer, n: int) -> None:
             done = len(t.history)
             if done % every == 0 or done == config.learning.trials:
-                run.save_checkpoint(t)
+                run.save_checkpoint(t, background=True)
             if progress is not None:
                 progress(done, n, t.history.outcome[-50:].count(SUCCESS))
 
         trainer.stop_requested = False
+        plots.import_in_background()  # matplotlib loads while the trials run
         try:
             with _stop_on_sigint(trainer):
                 trainer.learn(on_chunk=on_chunk, chunk=chunk)
+            run.flush()
             if trainer.stop_requested:
                 run.save_checkpoint(trainer)
                 raise Interrupted(
@@ -284,6 +339,7 @@ def train(
                 )
             return run.write_results(trainer, time.perf_counter() - start)
         except KeyboardInterrupt:  # outside the trial loop (a checkpoint write, the results)
+            run.flush()
             _, meta = read_checked_arrays(
                 run.checkpoint, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
             )
