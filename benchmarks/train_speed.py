@@ -226,6 +226,18 @@ def loop_mode(args: argparse.Namespace) -> None:
         print(f"| {label} | {elapsed:.2f} s | {rate:,.0f} | {ratio:.1f}x | {digest} |")
     same = len({r[3] for r in rows}) == 1
     print(f"identical histories and Q-tables: {same}")
+    with Trainer(config, cache_dir=args.cache_dir) as trainer:  # the kernel alone
+        trainer.run_trials(args.trials)
+        before, stops = sum(trainer.history.steps), trainer._loop.stops  # type: ignore[union-attr]
+        start = time.perf_counter()
+        trainer.run_trials(args.trials)
+        elapsed = time.perf_counter() - start
+        more = sum(trainer.history.steps) - before
+        stops = trainer._loop.stops - stops  # type: ignore[union-attr]
+    print(
+        f"kernel, {args.trials} more trials on filled tables: {more:,} steps in "
+        f"{elapsed:.2f} s, {more / elapsed:,.0f} steps/s ({stops} returns to Python)"
+    )
 
     # The paper-config check against the readable loop (ReachTask on the same primitives).
     n = args.check_trials

@@ -337,6 +337,35 @@ def test_compiled_checkpoint_resume_is_exact(budget):
     _assert_same(whole, resumed)
 
 
+def test_a_checkpoint_in_the_older_format_resumes_exactly():
+    """Checkpoints used to hold the dense table whole and the uniform block itself; one
+    resumed from such a file, checkpointed again before a new block and resumed again
+    continues the run exactly.
+
+    Mutation: dropping the ``draws`` fallback in ``Trainer.state_arrays`` fails this (the
+    second resume draws a fresh block at the old index).
+    """
+    config = learner_config()
+    whole, _ = steering_trainer(config, gain=0.3)
+    whole.run_trials(500)
+    first, _ = steering_trainer(config, gain=0.3)
+    first.run_trials(230)
+    arrays, meta = first.state_arrays()
+    old = {k: v for k, v in arrays.items() if not k.startswith("q_")}
+    old["q_dense"] = first.qtable.to_arrays()["dense"]
+    old["draws"] = first._draws.copy()
+    old_meta = {k: v for k, v in meta.items() if k != "block_rng"}
+    second, _ = steering_trainer(config, gain=0.3)
+    second.load_state_arrays(old, old_meta)
+    second.run_trials(5)  # not a new block: the draws come from the loaded one
+    assert second._block_state is None
+    arrays, meta = second.state_arrays()
+    third, _ = steering_trainer(config, gain=0.3)
+    third.load_state_arrays(arrays, meta)
+    third.run_trials(265)
+    _assert_same(whole, third)
+
+
 def test_stop_request_is_honoured_between_slices():
     trainer, _ = steering_trainer(learner_config(), gain=0.3)
     trainer.stop_requested = True

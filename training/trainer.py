@@ -200,6 +200,8 @@ class Trainer:
     def state_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays = {f"q_{k}": v for k, v in self.qtable.to_arrays(compact=True).items()}
         arrays.update({f"h_{k}": v for k, v in self.history.to_arrays().items()})
+        if self._block_state is None and len(self._draws):  # loaded from an older checkpoint
+            arrays["draws"] = np.asarray(self._draws, dtype=np.float64)
         meta = {
             "block_rng": self._block_state,
             "draw_index": self._draw_index,
