@@ -14,10 +14,11 @@ markdown for ``docs/reliability.md``::
 ``--subprocess`` runs every case as ``python -m training.cli ...``, so the
 stderr is exactly what a user sees (a C library printing to fd 2 would show).
 It exits 1 if any case does not give exit code 2 and one line on stderr,
-changes its folder, or takes more than ``--max-cpu-s`` (1) CPU seconds.  The last
-line on stderr gives the slowest case and the time of a reference workload run the
-same way (``snake-bullet --help``), so a case reads as a ratio to it on a machine
-whose speed drifts.
+changes its folder, or takes more than ``--max-cpu-s`` (1) CPU seconds beyond a
+reference workload run the same way first (``snake-bullet --help``: in a real
+process, the interpreter and the CLI's imports).  The last line on stderr gives
+the slowest case next to that reference, so it reads as a ratio on a machine whose
+speed drifts.
 """
 
 from __future__ import annotations
@@ -165,12 +166,17 @@ CASES: tuple[Case, ...] = (
     _flags("units-word", "units not a number", "--units", "--units", "abc"),
     _flags("units-float", "units not an integer", "--units", "--units", "2.5"),
     _flags("past-neg", "past −1", "--past", "--past", "-1"),
+    _flags("past-64", "past 64 (the Q-table index would overflow int64)", "must fit int64",
+           "--past", "64"),
     _flags("trials-0", "trials 0", "--trials", "--trials", "0"),
     _flags("seed-neg", "seed −1", "--seed", "--seed", "-1"),
+    _flags("jobs-huge", "--jobs 1000000 (a million worker processes)", "4 per core",
+           "--jobs", "1000000"),
     # -- config values -------------------------------------------------------------------
     _config("units-0-config", "robot.units = 0", "units", **{"robot.units": 0}),
     _config("units-float-config", "robot.units = 2.5", "units", **{"robot.units": 2.5}),
     _config("past-neg-config", "encoding.past = -1", "encoding.past", **{"encoding.past": -1}),
+    _config("past-64-config", "encoding.past = 64", "must fit int64", **{"encoding.past": 64}),
     _config("trials-0-config", "learning.trials = 0", "learning.trials", **{"learning.trials": 0}),
     _config("seed-neg-config", "learning.seed = -1", "learning.seed", **{"learning.seed": -1}),
     _config("goal-nan", "goal NaN", "task.goal[0]", **{"task.goal": [float("nan"), 1.0]}),
@@ -275,6 +281,8 @@ CASES: tuple[Case, ...] = (
     _sweep("sweep-range", "sweep: --units 5..3 (empty range)", "--units", "--out", "sweep",
            "--units", "5..3"),
     _sweep("sweep-seeds-0", "sweep: --seeds 0", "--seeds", "--out", "sweep", "--seeds", "0"),
+    _sweep("sweep-jobs-huge", "sweep: --jobs 1000000 on the local executor", "--jobs",
+           "--out", "sweep", "--jobs", "1000000"),
     _sweep("sweep-config", "sweep: config with physics.hz = 1e9", "hz: expected <= 10000",
            "--out", "sweep", "--config", "bad.toml",
            files={"bad.toml": tiny_toml(**{"physics.hz": 1e9})}),
@@ -285,6 +293,8 @@ CASES: tuple[Case, ...] = (
     # -- cache ---------------------------------------------------------------------------
     Case("cache-fill-unwritable", "cache fill: --cache-dir cannot be created", ("cache", "fill",
          "--units", "2", "--cache-dir", f"{UNWRITABLE}/cache"), expect="cannot write"),
+    Case("cache-fill-jobs", "cache fill: --jobs 1000000", ("cache", "fill", "--units", "2",
+         "--cache-dir", CACHE, "--jobs", "1000000"), expect="4 per core"),
     Case("cache-fill-config", "cache fill: config with physics.hz = 1e9", ("cache", "fill",
          "--config", "bad.toml", "--cache-dir", CACHE),
          {"bad.toml": tiny_toml(**{"physics.hz": 1e9})}, expect="hz: expected <= 10000"),
@@ -452,7 +462,7 @@ def main_table(argv: list[str] | None = None) -> int:
         "--max-cpu-s",
         type=float,
         default=1.0,
-        help="a case that takes more CPU seconds than this fails (default 1)",
+        help="a case taking this many CPU seconds more than the reference fails (default 1)",
     )
     args = parser.parse_args(argv)
     runner = run_process if args.subprocess else run_case
@@ -486,7 +496,7 @@ def main_table(argv: list[str] | None = None) -> int:
                 and err.count("\n") == 1
                 and case.expect in err
                 and snapshot(folder) == before
-                and times[-1][0] <= args.max_cpu_s
+                and times[-1][0] - reference[0] <= args.max_cpu_s
             )
             failures += not ok
             command = " ".join(["snake-bullet", *case.argv])

@@ -33,6 +33,23 @@ def nonnegative_int(text: str) -> int:
     return value
 
 
+def max_local_jobs() -> int:
+    """Worker processes one machine may start: 4 per core.  Each worker builds its own
+    PyBullet world, so more only add memory and start-up time, and ``--jobs 1000000``
+    would try to fork a million processes before simulating anything."""
+    return 4 * (os.cpu_count() or 1)
+
+
+def worker_count(text: str) -> int:
+    """``--jobs`` for a local process pool: 1 .. :func:`max_local_jobs`."""
+    value = positive_int(text)
+    if value > max_local_jobs():
+        raise argparse.ArgumentTypeError(
+            f"expected at most {max_local_jobs()} (4 per core), got {text!r}"
+        )
+    return value
+
+
 def finite_float(text: str) -> float:
     return float(_number(text, float))
 

@@ -9,7 +9,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from training.cli._types import int_range, nonnegative_int, positive_int, writable_directory
+from training.cli._types import (
+    int_range,
+    nonnegative_int,
+    positive_int,
+    worker_count,
+    writable_directory,
+)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -49,7 +55,7 @@ def add_parser(subparsers: Any) -> None:
         type=writable_directory,
         help="primitive cache directory (default $SNAKE_BULLET_CACHE or ~/.cache/snake-bullet)",
     )
-    parser.add_argument("--jobs", type=positive_int, help="workers for the cache pre-fill")
+    parser.add_argument("--jobs", type=worker_count, help="workers for the cache pre-fill")
     parser.set_defaults(func=_run)
 
 

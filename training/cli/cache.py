@@ -7,7 +7,7 @@ import os
 import sys
 from typing import Any
 
-from training.cli._types import directory, positive_int, writable_directory
+from training.cli._types import directory, positive_int, worker_count, writable_directory
 
 
 def add_parser(sub: Any) -> None:
@@ -21,7 +21,7 @@ def add_parser(sub: Any) -> None:
         q.add_argument("--cache-dir", type=kind, help="cache directory")
     fill.add_argument(
         "--jobs",
-        type=positive_int,
+        type=worker_count,
         default=os.cpu_count() or 1,
         help="worker processes (default: all cores)",
     )

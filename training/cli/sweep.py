@@ -8,7 +8,7 @@ import sys
 import time
 from typing import Any
 
-from training.cli._types import int_range, positive_int, writable_directory
+from training.cli._types import int_range, max_local_jobs, positive_int, writable_directory
 
 
 def add_parser(subparsers: Any) -> None:
@@ -60,6 +60,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from snake_bullet.errors import ConfigError, expected
     from training.config import load_config
     from training.sweep import Sweep, import_ray
     from training.sweep_cells import plan_cells
@@ -70,6 +71,10 @@ def _run(args: argparse.Namespace) -> int:
     elif args.address:
         print(
             "snake-bullet sweep: note: --address is only used with --executor ray", file=sys.stderr
+        )
+    if args.executor == "local" and args.jobs is not None and args.jobs > max_local_jobs():
+        raise ConfigError(
+            expected("--jobs with --executor local", f"at most {max_local_jobs()}", args.jobs)
         )
     config = load_config(args.config)
     trials = args.trials if args.trials is not None else config.learning.trials

@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from snake_bullet.backends import BACKENDS
-from training.cli._types import nonnegative_int, positive_int, writable_directory
+from training.cli._types import nonnegative_int, positive_int, worker_count, writable_directory
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
@@ -62,7 +62,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     p.add_argument("--checkpoint-every", type=positive_int, help="trials between checkpoints")
-    p.add_argument("--jobs", type=positive_int, help="workers for the cache pre-fill")
+    p.add_argument("--jobs", type=worker_count, help="workers for the cache pre-fill")
     p.set_defaults(func=_run)
 
 
