@@ -72,7 +72,6 @@ def _run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from training.config import load_config
-    from training.run import Interrupted, train
 
     out = args.out
     if args.resume and out and args.config is None and (Path(out) / "config.toml").is_file():
@@ -88,6 +87,9 @@ def _run(args: argparse.Namespace) -> int:
     if out is None:
         out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
     del load_config
+    # Only now: the learner pulls in numba (~0.2 CPU-s), which a refused config never needs.
+    from training.run import Interrupted, train
+
     bars: list[Any] = []  # created on the first update, after any cache pre-fill bar
 
     def progress(done: int, n: int, recent: int) -> None:
