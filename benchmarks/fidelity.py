@@ -6,9 +6,13 @@ composed from primitives of a fresh cache.  Prints the worst head-position and y
 over the run, against the 1 cm / 1° target, the distance travelled, and the wall time
 of each part.  N = 11 is also a test (``tests/test_fidelity.py``).
 
+``--fixed-iterations`` reruns it with the old fixed solver iteration count
+(``solver_iterations_per_unit = 0``) and the validity bounds switched off (1e9), to show
+what the cache would serve there.
+
 Usage::
 
-    python benchmarks/fidelity.py [--units 11 13 15] [--steps 100]
+    python benchmarks/fidelity.py [--units 11 13 15] [--steps 100] [--fixed-iterations]
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import numpy as np
 from snake_bullet.backends import CachedBackend, FullBackend
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import compose
-from snake_bullet.primitives import PrimitiveCache
+from snake_bullet.primitives import DEFAULT_VALIDITY, PrimitiveCache, Validity
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
 
@@ -41,8 +45,10 @@ def random_in_limit_actions(graph: ShapeGraph, steps: int, seed: int) -> list[in
     return actions
 
 
-def compare(units: int, steps: int, cache_dir: str) -> dict[str, float]:
-    spec, physics = UnitSpec.from_urdf(), PhysicsConfig()
+def compare(
+    units: int, steps: int, cache_dir: str, physics: PhysicsConfig, validity: Validity
+) -> dict[str, float]:
+    spec = UnitSpec.from_urdf()
     graph = ShapeGraph((0,) * units, (-5, 5), 25)
     actions = random_in_limit_actions(graph, steps, seed=units)
     started = time.perf_counter()
@@ -59,7 +65,8 @@ def compare(units: int, steps: int, cache_dir: str) -> dict[str, float]:
         full.close()
     full_s = time.perf_counter() - started
     started = time.perf_counter()
-    cached = CachedBackend(PrimitiveCache(spec, units, physics, cache_dir), graph)
+    cache = PrimitiveCache(spec, units, physics, cache_dir, validity)
+    cached = CachedBackend(cache, graph)
     try:
         node, pose = graph.root, reference[0]
         worst_pos = worst_yaw = 0.0
@@ -85,7 +92,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--units", type=int, nargs="+", default=[11, 13, 15])
     parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--fixed-iterations", action="store_true")
     args = parser.parse_args()
+    physics, validity = PhysicsConfig(), DEFAULT_VALIDITY
+    if args.fixed_iterations:
+        physics = PhysicsConfig(solver_iterations_per_unit=0)
+        validity = Validity(max_drift=1e9, max_turn=1e9)
     print(
         "| N | solver iterations | worst position m | worst yaw ° | within 1 cm, 1° | "
         "net travel m | full s | cached s (primitives simulated) |"
@@ -93,10 +105,10 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|")
     for units in args.units:
         with tempfile.TemporaryDirectory(prefix="snake_bullet_fidelity_") as cache_dir:
-            row = compare(units, args.steps, cache_dir)
+            row = compare(units, args.steps, cache_dir, physics, validity)
         ok = "yes" if row["pos"] <= 0.01 and row["yaw"] <= 1.0 else "**no**"
         print(
-            f"| {units} | {PhysicsConfig().iterations_for(units)} | {row['pos']:.2e} | "
+            f"| {units} | {physics.iterations_for(units)} | {row['pos']:.2e} | "
             f"{row['yaw']:.2e} | {ok} | {row['travelled']:.3f} | {row['full_s']:.1f} | "
             f"{row['cached_s']:.1f} ({row['primitives']}) |",
             flush=True,

@@ -86,15 +86,16 @@ class Validity:
 
     After the step the joints hold their targets for ``coast_duration``; the head must
     then have moved by at most ``max_drift`` and turned by at most ``max_turn``.  That
-    drift is what the next step, started from rest in the cache, would not see.  The
-    defaults bound the error of a 100-step composition by 100 × 5e-5 m = 5 mm plus the
-    lever of 100 × 5e-5 rad (0.29°) of heading over the path, below the 1 cm / 1°
-    fidelity target (docs/cache.md).
+    drift is what the next step, started from rest in the cache, would not see.  Added
+    up with one sign over 100 steps, the defaults bound the composition error by
+    100 × 2.5e-5 m = 2.5 mm plus 100 × 2.5e-5 rad (0.14°) of heading acting over the
+    net travel D, 2.5e-3 × D: within the 1 cm / 1° fidelity target for D ≤ 3 m
+    (100 random actions travel 1.5-2.2 m; docs/cache.md).
     """
 
     coast_duration: float = 0.1  # s
-    max_drift: float = 5e-5  # m
-    max_turn: float = 5e-5  # rad
+    max_drift: float = 2.5e-5  # m
+    max_turn: float = 2.5e-5  # rad
 
     def __post_init__(self) -> None:
         for name in ("coast_duration", "max_drift", "max_turn"):

@@ -150,6 +150,17 @@ def test_physics_key_changes_with_every_parameter(spec, tmp_path):
     assert len(paths) == len(PHYSICS_CHANGES) + 1
 
 
+@pytest.mark.parametrize(("units", "iterations"), [(2, 20), (9, 20), (10, 40), (15, 140)])
+def test_solver_iterations_grow_beyond_nine_units(units, iterations):
+    """The long-body rule reaches the solver; N <= 9 keeps the paper's 20.  Mutation:
+    World passing ``solver_iterations`` itself fails at N = 10 and 15."""
+    assert PHYSICS.iterations_for(units) == iterations
+    assert PhysicsConfig(solver_iterations_per_unit=0).iterations_for(units) == 20
+    with World(units, physics=PHYSICS) as world:
+        engine = world.client.getPhysicsEngineParameters()
+    assert engine["numSolverIterations"] == iterations
+
+
 def test_every_simulation_module_is_hashed():
     """A new module on the simulation path must be added to SIMULATION_SOURCES."""
     names = {path.name for path in primitives.SIMULATION_SOURCES}
