@@ -27,6 +27,10 @@ HOMES = {
     "rate_per": "training/metrics.py",
     "history_metrics": "training/metrics.py",
     "OUTCOMES": "training/task.py",
+    "bin_index": "training/encoding.py",
+    "bin_indices": "training/encoding.py",
+    "angle_region_edges": "training/encoding.py",
+    "HistoryCodec": "training/encoding.py",
 }
 
 
@@ -87,3 +91,60 @@ def test_only_the_task_reads_the_reward_rules() -> None:
                 readers.add(str(path.relative_to(ROOT)))
     assert readers <= RULE_READERS
     assert "training/task.py" in readers
+
+
+# -- the Markov check bins and codes observations as the learner's encoder does ----------
+@pytest.mark.parametrize(("units", "past"), [(2, 1), (3, 2), (4, 3), (5, 2), (3, 0)])
+def test_the_markov_check_observes_what_the_encoder_encodes(units: int, past: int) -> None:
+    """Counting by the learner's own :class:`StateEncoder` (its angle edges, its history
+    code) over every reachable (state, history) gives the check's counts for the paper's
+    10° regions.  Mutation tried: ``angle_region_edges`` without the closed last region
+    (25° alone in an extra region) changes the observation count here."""
+    from collections import Counter
+
+    from snake_bullet.propagation import ShapeGraph
+    from training.config import EncodingConfig
+    from training.encoding import StateEncoder
+    from training.markov import ACTIONS, LIMIT_DEG, _reach, markov_details
+
+    encoder = StateEncoder(EncodingConfig(past=past), len(ACTIONS))
+    graph = ShapeGraph((0,) * units, ACTIONS, LIMIT_DEG)
+    per_obs: Counter[int] = Counter()
+    for s, k, v in _reach(graph, [graph.root], past):
+        head = graph.states[s].angles[0]
+        per_obs[encoder.index(1.0, 0.0, head, encoder.history.code(k, v))] += 1
+    details = markov_details(units, past, angle_bin_deg=10)
+    assert details["observations"] == len(per_obs)
+    assert details["aliased_observations"] == sum(c > 1 for c in per_obs.values())
+    assert details["state_history_pairs"] == sum(per_obs.values())
+
+
+def test_the_markov_check_decodes_with_the_codec() -> None:
+    """``enumerate_histories`` lists each history newest first (the codec's ``recent``):
+    the propagation register holds the same head changes, newest first.  Mutation
+    tried: ``_decode`` returning the digits oldest first fails on the first history
+    whose last two actions differ."""
+    from training.markov import ACTIONS, enumerate_histories
+
+    units = 4
+    for state, recent in enumerate_histories(units, 3):
+        m = min(len(recent), units - 1)
+        assert state.pending[:m] == tuple(ACTIONS[a] for a in recent[:m])
+
+
+def test_the_markov_check_derives_its_task_from_the_config() -> None:
+    """``ACTIONS`` and ``LIMIT_DEG`` are the paper task's, read from ``TaskConfig``.
+    Mutation tried: ``ACTIONS = (-5, 5)`` written out again fails the AST check."""
+    from training import markov
+    from training.config import TaskConfig
+
+    assert TaskConfig().actions_deg == markov.ACTIONS
+    assert TaskConfig().joint_limit_deg == markov.LIMIT_DEG
+    tree = ast.parse(Path(markov.__file__).read_text(encoding="utf-8"))
+    values = {
+        node.target.id: node.value
+        for node in tree.body
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+    }
+    for name in ("ACTIONS", "LIMIT_DEG"):
+        assert isinstance(values[name], ast.Attribute), f"{name} restates a value"

@@ -35,9 +35,13 @@ import numpy as np
 
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import PropagationState, ShapeGraph
+from training.config import TaskConfig
+from training.encoding import HistoryCodec, angle_region_edges, bin_index, bin_indices
 
-ACTIONS = (-5, 5)
-LIMIT_DEG = 25
+#: The paper task's head actions and joint limit (``TaskConfig``'s defaults): the
+#: claim under test is about that task.
+ACTIONS: tuple[int, ...] = TaskConfig.actions_deg
+LIMIT_DEG: int = TaskConfig.joint_limit_deg
 #: Enumerate every in-limit grid start up to this many shapes, sample above it.
 MAX_EXHAUSTIVE_STARTS = 20_000
 DEFAULT_SAMPLES = 1024
@@ -50,31 +54,31 @@ def _check_int(name: str, value: object, minimum: int) -> int:
 
 
 def angle_bin(theta_deg: float, bin_deg: float, limit_deg: float = LIMIT_DEG) -> int:
-    """Index of the angle region holding ``theta_deg``.
+    """Index of the angle region holding ``theta_deg``: the encoder's :func:`bin_index`
+    over :func:`~training.encoding.angle_region_edges`.
 
     A width at or below the action step (5°) means the *exact* head angle: every grid
     angle is its own region, as the paper's "p >= N-1" statement assumes.  Wider
     regions start at ``-limit``, each half-open ``[lo, hi)`` except the last, which is
-    closed ``[lo, limit]`` (the ``numpy.histogram`` convention of the learner's
-    encoder).  On the 5° grid with ±25°, 10° regions are {-25,-20} {-15,-10} {-5,0}
-    {5,10} {15,20,25}: the paper's bins.
+    closed ``[lo, limit]`` (the learner's edge convention).  On the 5° grid with ±25°,
+    10° regions are {-25,-20} {-15,-10} {-5,0} {5,10} {15,20,25}: the paper's bins.
     """
     if isinstance(bin_deg, bool) or not isinstance(bin_deg, int | float) or not bin_deg > 0:
         raise ConfigError(expected("angle bin width (deg)", "a number > 0", bin_deg))
     if not -limit_deg <= theta_deg <= limit_deg:
         raise ConfigError(expected("joint angle (deg)", f"within ±{limit_deg}", theta_deg))
-    if bin_deg <= math.gcd(*ACTIONS):
-        return round(theta_deg + limit_deg)
-    count = max(1, math.ceil(2 * limit_deg / bin_deg))
-    return min(int((theta_deg + limit_deg) // bin_deg), count - 1)
+    return bin_index(_angle_edges(bin_deg, limit_deg), theta_deg)
+
+
+def _angle_edges(bin_deg: float, limit_deg: float) -> tuple[float, ...]:
+    return angle_region_edges(bin_deg, limit_deg, math.gcd(*ACTIONS))
 
 
 def _history_codes(past: int, n_actions: int) -> tuple[list[int], int]:
-    """Sentinel offsets ``sum_{j<k} A^j`` for k = 0..P, and the full-history modulus A^P."""
-    offsets = [0]
-    for k in range(past):
-        offsets.append(offsets[-1] + n_actions**k)
-    return offsets, n_actions**past
+    """The encoder's sentinel offsets ``sum_{j<k} A^j`` for k = 0..P, and the full-history
+    modulus A^P (:class:`~training.encoding.HistoryCodec`'s, as the enumeration uses them)."""
+    codec = HistoryCodec(n_actions, past)
+    return list(codec.offsets), codec.modulus
 
 
 def _reach(graph: ShapeGraph, roots: Iterable[int], past: int) -> set[tuple[int, int, int]]:
@@ -112,11 +116,8 @@ def _reach(graph: ShapeGraph, roots: Iterable[int], past: int) -> set[tuple[int,
 
 
 def _decode(k: int, value: int, n_actions: int) -> tuple[int, ...]:
-    digits = []
-    for _ in range(k):
-        value, digit = divmod(value, n_actions)
-        digits.append(digit)
-    return tuple(digits)
+    """The history's actions newest first (the codec's :meth:`HistoryCodec.recent`)."""
+    return HistoryCodec(n_actions, k).recent(k, value)
 
 
 def enumerate_histories(
@@ -161,10 +162,7 @@ def _starts(
 
 def _bins(theta: np.ndarray, bin_deg: float, limit_deg: int) -> np.ndarray:
     """Vectorised :func:`angle_bin` (inputs already within the limit)."""
-    if bin_deg <= math.gcd(*ACTIONS):  # exact head angle, as in angle_bin
-        return (theta + limit_deg).astype(np.int64)
-    count = max(1, math.ceil(2 * limit_deg / bin_deg))
-    return np.minimum((theta + limit_deg) // bin_deg, count - 1).astype(np.int64)
+    return bin_indices(_angle_edges(bin_deg, limit_deg), theta)
 
 
 def _count_python(
