@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 import pytest
-from fakes import SteeringBackend, learner_config, steering_trainer
+from fakes import SteeringBackend, constant_backend, learner_config, steering_trainer
 from numba import njit
 
 from snake_bullet.errors import ConfigError
@@ -24,7 +24,7 @@ from training.config import load_config
 from training.encoding import StateEncoder
 from training.hypot import hypot, hypot_port
 from training.kernel import CompiledLoop, _hypot
-from training.task import ReachTask
+from training.task import PENALTY_DIRECTION, ReachTask
 from training.trainer import Trainer
 
 TINY_BUDGET = 1e-9
@@ -188,8 +188,8 @@ def test_kernel_matches_the_readable_loop(case):
 
     Mutations tried: the kernel's ``steps >= max_steps`` as ``>`` fails four cases (timeouts
     one step longer).  Its goal distance through numba's ``math.hypot`` passes here (a
-    1-ulp difference rarely flips a bin on these small runs): the hypot tests above and
-    the paper-config check in ``benchmarks/train_speed.py`` catch that one.
+    1-ulp difference rarely flips a bin on these small runs):
+    ``test_kernel_goal_distance_is_cpythons_at_the_radius`` catches that one.
     """
     overrides, trials = CASES[case]
     config = learner_config(**{"task.max_steps": 40, **overrides})
@@ -203,6 +203,34 @@ def test_kernel_matches_the_readable_loop(case):
     if "sparse" in case:
         assert compiled.qtable.kind == "sparse"
     assert compiled._loop is not None and readable._loop is None
+
+
+#: Goal offsets whose CPython distance is 0.5000000000000001 (outside the 0.5 m goal
+#: radius) while the C library's ``hypot`` (numba's ``math.hypot``) gives exactly 0.5.
+ULP_GOALS = [
+    (-0.25214924789333104, 0.43176470071883777),
+    (-0.46984027578308485, 0.17102665070706036),
+    (-0.15141739037291932, 0.4765215356021751),
+]
+
+
+@pytest.mark.parametrize("goal", ULP_GOALS)
+def test_kernel_goal_distance_is_cpythons_at_the_radius(goal):
+    """A head that does not move, a goal one ulp outside the radius by CPython's hypot
+    (and behind the head): a direction penalty on both loops, not a success.
+
+    Mutation: the kernel's ``_hypot`` replaced by ``math.hypot`` fails this (success);
+    the paper's 2,000-trial check in ``benchmarks/train_speed.py`` does not notice it.
+    """
+    assert math.hypot(*goal) > 0.5 >= float(_libm_many(np.array([goal[0]]), np.array([goal[1]]))[0])
+    config = learner_config(**{"task.start": (0.0, 0.0, 0.0), "task.goal": goal})
+    results = []
+    for pure in (True, False):
+        trainer = Trainer(config, backend=constant_backend((0.0, 0.0, 0.0), pure=pure))
+        trainer.run_trials(3)
+        results.append(trainer)
+    assert results[0].history.outcome == [PENALTY_DIRECTION] * 3
+    _assert_same(*results)
 
 
 def test_kernel_crosses_uniform_blocks_mid_trial():
@@ -305,12 +333,12 @@ def test_real_cache_miss_mid_run_equals_prefilled(tmp_path):
 
     with Trainer(config, cache_dir=str(tmp_path / "cold")) as cold:
         cold.learn()
-        assert cold.backend.cache.misses > 5  # type: ignore[attr-defined]
+        assert cold.backend.primitives_simulated > 5
     with Trainer(config, cache_dir=str(tmp_path / "warm")) as warm:
         prefill_cache(warm, jobs=1)
-        assert warm.backend.cache.misses == 0  # type: ignore[attr-defined]
+        assert warm.backend.primitives_simulated == 0
         warm.learn()
-        assert warm.backend.cache.misses == 0  # type: ignore[attr-defined]
+        assert warm.backend.primitives_simulated == 0
     _assert_same(cold, warm)
 
 
