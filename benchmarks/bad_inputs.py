@@ -11,6 +11,9 @@ markdown for ``docs/reliability.md``::
     python benchmarks/bad_inputs.py > table.md                # in-process, ~10 s
     python benchmarks/bad_inputs.py --subprocess > table.md   # real processes, ~90 s
 
+``--signals`` runs only :func:`sigterm_during_fill`: a real ``cache fill`` sent
+SIGTERM part-way must exit 143 with at most one line and no leaked semaphores.
+
 ``--subprocess`` runs every case as ``python -m training.cli ...``, so the
 stderr is exactly what a user sees (a C library printing to fd 2 would show).
 It exits 1 if any case does not give exit code 2 and one line on stderr,
@@ -29,6 +32,7 @@ import io
 import os
 import resource
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -455,6 +459,41 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("`", "'")
 
 
+#: A fill long enough to be interrupted in the middle: N = 5 on two worker processes.
+SIGTERM_FILL = ("cache", "fill", "--units", "5", "--jobs", "2", "--cache-dir", CACHE)
+
+
+def sigterm_during_fill(folder: Path, delay_s: float = 5.0) -> tuple[bool, str]:
+    """SIGTERM a real ``cache fill`` ``delay_s`` after its start (workers running).
+
+    Passes with exit code 143, at most one line on stderr, and neither a traceback nor
+    multiprocessing's leaked-semaphore warning.  Returns ``(ok, markdown row)``.
+    """
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "training.cli", *SIGTERM_FILL],
+        cwd=folder,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    lines = [line for line in err.splitlines() if line.strip()]
+    ok = (
+        proc.returncode == 143
+        and len(lines) <= 1
+        and "Traceback" not in err
+        and "leaked" not in err
+    )
+    shown = lines[-1] if ok or not lines else f"{len(lines)} lines, the last: {lines[-1]}"
+    command = " ".join(["snake-bullet", *SIGTERM_FILL])
+    return ok, (
+        f"| SIGTERM {delay_s:g} s into the fill | `{command}` | {proc.returncode}"
+        f"{'' if ok else ' **FAIL**'} | `{_cell(shown.strip())}` |"
+    )
+
+
 def main_table(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--subprocess", action="store_true", help="one real process per case")
@@ -464,7 +503,17 @@ def main_table(argv: list[str] | None = None) -> int:
         default=1.0,
         help="a case taking this many CPU seconds more than the reference fails (default 1)",
     )
+    parser.add_argument(
+        "--signals",
+        action="store_true",
+        help="only SIGTERM a real cache fill part-way (exit 143, no leaked semaphores)",
+    )
     args = parser.parse_args(argv)
+    if args.signals:
+        with tempfile.TemporaryDirectory() as tmp:
+            ok, row = sigterm_during_fill(Path(tmp))
+        print("| signal | command | exit | stderr |\n|---|---|---|---|\n" + row)
+        return 0 if ok else 1
     runner = run_process if args.subprocess else run_case
     failures = 0
     times: list[tuple[float, float, str]] = []

@@ -89,7 +89,6 @@ class UnitSpec:
     @classmethod
     def from_urdf(cls, path: str | os.PathLike[str] | None = None) -> UnitSpec:
         """Read the unit from a URDF with exactly one joint and one bodied link."""
-        import yourdfpy  # deferred: it pulls in trimesh
         from lxml import etree
 
         source = Path(path) if path is not None else default_unit_path()
@@ -103,6 +102,8 @@ class UnitSpec:
             raise URDFError(
                 f"unit URDF {str(source)!r}: expected a <robot> root element, got <{root.tag}>"
             )
+        import yourdfpy  # only now: it pulls in trimesh and scipy, about 1 CPU-s
+
         try:
             model = yourdfpy.URDF.load(str(source), load_meshes=False, build_scene_graph=False)
         except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError...
