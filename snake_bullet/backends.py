@@ -22,9 +22,10 @@ from collections.abc import Callable
 from typing import Protocol
 
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.fill import OnDemand, reachable_pairs
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose, relative
-from snake_bullet.primitives import CACHE_FRICTION, Key, PrimitiveCache
+from snake_bullet.primitives import CACHE_FRICTION, PrimitiveCache
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
 
@@ -80,13 +81,20 @@ def choose_backend(
 
 
 class CachedBackend:
-    """Displacements from the primitive memo, resolved once per (node, action)."""
+    """Displacements from the primitive memo, resolved once per (node, action).
+
+    A pair missing from the cache is simulated on demand: by ``ondemand`` (a
+    :class:`snake_bullet.fill.OnDemand`, parallel, with look-ahead) when given, else
+    in this process by the cache itself.
+    """
 
     name = "cached"
     pure = True
 
-    def __init__(self, cache: PrimitiveCache, graph: ShapeGraph) -> None:
-        self.cache, self.graph = cache, graph
+    def __init__(
+        self, cache: PrimitiveCache, graph: ShapeGraph, ondemand: OnDemand | None = None
+    ) -> None:
+        self.cache, self.graph, self.ondemand = cache, graph, ondemand
         #: (node * n_actions + action) -> displacement, for the readable path's repeats.
         self.memo: dict[int, Pose] = {}
         self._actions = len(graph.actions)
@@ -99,13 +107,17 @@ class CachedBackend:
         delta = self.memo.get(key)
         if delta is None:
             succ = self.graph.successors(node)[action]
-            delta = self.cache.get(self.graph.states[node].angles, self.graph.states[succ].angles)
+            state = self.graph.states[node]
+            pair = (state.angles, self.graph.states[succ].angles)
+            if self.ondemand is not None:
+                self.ondemand.ensure(state, pair)
+            delta = self.cache.get(*pair)
             self.memo[key] = delta
         return delta
 
     @property
     def primitives_simulated(self) -> int:
-        return self.cache.misses
+        return self.cache.misses + (self.ondemand.simulated if self.ondemand is not None else 0)
 
     def measured_body(self) -> None:
         return None
@@ -114,8 +126,12 @@ class CachedBackend:
         self.cache.save()
 
     def close(self) -> None:
-        self.cache.save()
-        self.cache.close()
+        try:
+            if self.ondemand is not None:
+                self.ondemand.close()
+        finally:
+            self.cache.save()
+            self.cache.close()
 
 
 class FullBackend:
@@ -154,13 +170,6 @@ class FullBackend:
         self.world.close()
 
 
-def reachable_pairs(graph: ShapeGraph) -> list[Key]:
-    """Every in-limit (shape, target) step reachable from the graph's root, deduplicated."""
-    graph.expand_all()
-    pairs = {(graph.states[n].angles, graph.states[s].angles) for n, _, s in graph.edges()}
-    return sorted(pairs)
-
-
 def make_backend(
     name: str,
     spec: UnitSpec,
@@ -170,9 +179,18 @@ def make_backend(
     start: Pose,
     cache_dir: str | None = None,
     notify: Callable[[str], None] | None = None,
+    jobs: int = 1,
+    progress: bool = True,
 ) -> Backend:
+    """``jobs`` workers simulate missing primitives on demand (cached backend only)."""
     if name == "cached":
-        return CachedBackend(PrimitiveCache(spec, units, physics, cache_dir, notify=notify), graph)
+        cache = PrimitiveCache(spec, units, physics, cache_dir, notify=notify)
+        ondemand = OnDemand(cache, graph, jobs=jobs, progress=progress)
+        return CachedBackend(cache, graph, ondemand)
     if name == "full":
         return FullBackend(spec, units, physics, graph, start)
     raise ConfigError(expected("backend", f"one of {BACKENDS}", name))
+
+
+#: ``reachable_pairs`` lives in snake_bullet.fill; re-exported for existing callers.
+__all__ = ["BACKENDS", "Backend", "CachedBackend", "FullBackend", "make_backend", "reachable_pairs"]

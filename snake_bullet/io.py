@@ -185,3 +185,113 @@ def read_checked_arrays(
     meta_raw = arrays.pop("__meta__", np.zeros(0, dtype=np.uint8))
     meta = json.loads(meta_raw.tobytes().decode("utf-8") or "{}")
     return arrays, meta
+
+
+# -- append-only journals ---------------------------------------------------------
+# A journal is a one-line JSON header (format name, version, record size, meta),
+# written atomically, followed by fixed-size records, each its payload and the
+# first 8 bytes of the payload's SHA-256.  Appends are single O_APPEND writes
+# followed by fsync, so a crash leaves at most one torn record at the end; fixed
+# sizes let a reader drop a damaged record and keep every record after it.
+_JOURNAL_MAGIC = "snake-bullet-journal"
+_DIGEST = 8
+
+
+def journal_header(
+    *, kind: str, version: int, record_size: int, meta: Mapping[str, Any] | None = None
+) -> bytes:
+    """The header line of a journal with these properties (compare it to detect a foreign one)."""
+    header = {
+        "magic": _JOURNAL_MAGIC,
+        "kind": kind,
+        "version": version,
+        "record_size": record_size,
+        "meta": dict(meta or {}),
+    }
+    return json.dumps(header, sort_keys=True).encode("ascii") + b"\n"
+
+
+def create_journal(path: str | os.PathLike[str], header: bytes) -> Path:
+    """Start an empty journal (atomically: the header is never seen torn)."""
+    return atomic_write_bytes(path, header)
+
+
+def append_records(path: str | os.PathLike[str], records: list[bytes]) -> None:
+    """Append checksummed records to an existing journal in one write, then fsync."""
+    if not records:
+        return
+    data = b"".join(r + hashlib.sha256(r).digest()[:_DIGEST] for r in records)
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view) :]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def truncate_journal(path: str | os.PathLike[str], length: int) -> None:
+    """Cut a journal back to ``length`` bytes in place: its header (compaction) or the
+    end of its last whole record (a torn append).  In place, because other processes
+    may hold the file open to append."""
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        os.ftruncate(fd, length)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_journal(
+    path: str | os.PathLike[str], header: bytes, record_size: int, offset: int = 0
+) -> tuple[list[bytes], int, int]:
+    """Records of a journal from byte ``offset`` (0: the first record).
+
+    Returns ``(payloads, dropped, end)``: the records that pass their checksum, how
+    many were dropped (a bad checksum or a torn last record) and the offset after the
+    last whole record.  A header other than ``header`` raises :class:`CorruptFileError`.
+    """
+    source = Path(path)
+    raw = source.read_bytes()
+    if not raw.startswith(header):
+        first = raw[: raw.find(b"\n")] if b"\n" in raw else raw[:80]
+        raise CorruptFileError(f"{source}: not a journal of this kind ({first[:120]!r})")
+    start = max(offset, len(header))
+    frame = record_size + _DIGEST
+    body = raw[start:]
+    whole = len(body) // frame
+    payloads, dropped = [], 0
+    for i in range(whole):
+        record = body[i * frame : i * frame + record_size]
+        digest = body[i * frame + record_size : (i + 1) * frame]
+        if hashlib.sha256(record).digest()[:_DIGEST] == digest:
+            payloads.append(record)
+        else:
+            dropped += 1
+    if len(body) % frame:
+        dropped += 1
+    return payloads, dropped, start + whole * frame
+
+
+class FileLock:
+    """An exclusive advisory lock (``flock``) on ``path``, created empty if missing.
+
+    Serialises appends and compactions between processes sharing a cache.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self._fd = -1
+
+    def __enter__(self) -> FileLock:
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
+        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        os.close(self._fd)  # closing releases the lock
+        self._fd = -1

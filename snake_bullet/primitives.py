@@ -6,7 +6,10 @@ step is a rigid displacement ``(dx, dy, dyaw)`` in the head frame that depends
 only on the start shape and the target shape.  The memo stores it per
 ``(shape, target)`` pair, integer degrees, filled on demand from the full
 PyBullet world and persisted next to a hash of everything that affects the
-physics.  A changed parameter means a different file, never a stale hit.
+physics.  A changed parameter means a different file, never a stale hit.  The
+files (a checked base plus an append-only journal) are
+:mod:`snake_bullet.cache_store`'s job; simulating many pairs (pools, on demand,
+the prefill) is :mod:`snake_bullet.fill`'s.
 
 Validity comes from the error, not from a speed (:class:`Validity`): after the step the
 joints keep holding for a short coast, and the head's drift over it, in position and
@@ -40,11 +43,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from snake_bullet.errors import CacheError, ConfigError, CorruptFileError, expected
+from snake_bullet.cache_store import CacheStore
+from snake_bullet.errors import CacheError, ConfigError, expected
 from snake_bullet.generator import urdf_text
-from snake_bullet.io import read_checked_arrays, write_checked_arrays
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose, relative
 from snake_bullet.unit import UnitSpec
@@ -234,58 +235,57 @@ class PrimitiveCache:
         self.dirty = False
         self._world: Any = None
         self.misses = 0
-        self._load()
-
-    # -- persistence --------------------------------------------------------------
-    def _load(self) -> None:
-        if not self.path.exists():
-            return
-        try:
-            arrays, meta = read_checked_arrays(self.path, kind=FORMAT, version=VERSION)
-            if meta.get("key") != self.key:
-                raise CorruptFileError(f"{self.path}: physics key mismatch")
-            shapes, targets = arrays["shapes"], arrays["targets"]
-            values = arrays["values"]
-            if (
-                shapes.shape != targets.shape
-                or shapes.shape[1:] != (self.units,)
-                or values.shape != (len(shapes), len(COLUMNS))
-            ):
-                raise CorruptFileError(f"{self.path}: inconsistent array shapes")
-            keys = [
-                (tuple(a), tuple(b)) for a, b in zip(shapes.tolist(), targets.tolist(), strict=True)
-            ]
-            if any(canonical_pair(k)[1] for k in keys):
-                raise CorruptFileError(f"{self.path}: holds a non-canonical mirror pair")
-        except (CorruptFileError, KeyError) as exc:
-            self.notify(f"primitive cache {self.path} is corrupted ({exc}); rebuilding it")
-            self.dirty = True
-            return
-        for key, value in zip(keys, values.tolist(), strict=True):
-            self.entries[key] = tuple(value)
-
-    def save(self) -> Path | None:
-        """Persist if anything changed (atomic, checksummed)."""
-        if not self.dirty:
-            return None
-        keys = sorted(self.entries)
-        width = len(COLUMNS)
-        shapes = np.array([k[0] for k in keys], dtype=np.int16).reshape(-1, self.units)
-        targets = np.array([k[1] for k in keys], dtype=np.int16).reshape(-1, self.units)
-        values = np.array([self.entries[k] for k in keys], dtype=np.float64).reshape(-1, width)
-        write_checked_arrays(
+        self.store = CacheStore(
             self.path,
-            {"shapes": shapes, "targets": targets, "values": values},
             kind=FORMAT,
             version=VERSION,
+            key=self.key,
+            units=units,
+            width=len(COLUMNS),
             meta={
-                "key": self.key,
-                "units": self.units,
-                "physics": self.physics.as_dict(),
-                "validity": self.validity.as_dict(),
+                "physics": physics.as_dict(),
+                "validity": validity.as_dict(),
                 "columns": list(COLUMNS),
             },
+            notify=self.notify,
         )
+        self._unflushed: list[tuple[Key, Value]] = []
+        self._load()
+
+    # -- persistence (snake_bullet.cache_store: checked base file + journal) -----------
+    def _load(self) -> None:
+        entries, rewrite = self.store.load()
+        if any(canonical_pair(k)[1] for k in entries):
+            self.notify(
+                f"primitive cache {self.path} is corrupted (holds a non-canonical mirror "
+                "pair); rebuilding it"
+            )
+            entries, rewrite = {}, True
+        self.entries.update(entries)  # type: ignore[arg-type]
+        self.dirty = rewrite and bool(self.path.exists() or entries)
+
+    def flush(self) -> None:
+        """Journal the entries added since the last flush (one fsync); cheap, crash-safe."""
+        if self._unflushed:
+            self.store.append(self._unflushed)
+            self._unflushed = []
+
+    def poll(self) -> int:
+        """Adopt primitives other processes sharing this cache have journaled; how many."""
+        new = {
+            k: v
+            for k, v in self.store.poll().items()
+            if k not in self.entries and not canonical_pair(k)[1]
+        }
+        self.entries.update(new)  # type: ignore[arg-type]
+        return len(new)
+
+    def save(self) -> Path | None:
+        """Fold the journal into the base file if anything changed (atomic, checksummed)."""
+        if not self.dirty:
+            return None
+        self._unflushed = []
+        self.entries.update(self.store.compact(self.entries))  # type: ignore[arg-type]
         self.dirty = False
         return self.path
 
@@ -312,10 +312,8 @@ class PrimitiveCache:
 
                 self._world = World(self.units, self.spec, self.physics)
             value = simulate_primitive(self._world, key[0], key[1], self.validity.coast_duration)
-            self._check(key, value)
-            self.entries[key] = value
-            self.dirty = True
             self.misses += 1
+            self.add([(key, value)])
         else:
             self._check(key, value)
         if mirrored:
@@ -337,7 +335,9 @@ class PrimitiveCache:
             stored = mirror_value(value) if mirrored else value
             self._check(key, stored)
             self.entries[key] = stored
+            self._unflushed.append((key, stored))
             self.dirty = True
+        self.flush()
 
     def max_residual(self) -> float:
         """Largest link speed at a step end (m/s), for information."""
@@ -350,64 +350,10 @@ class PrimitiveCache:
         return drift, turn
 
     def close(self) -> None:
+        self.flush()
         if self._world is not None:
             self._world.close()
             self._world = None
 
     def __len__(self) -> int:
         return len(self.entries)
-
-
-# -- parallel fill ----------------------------------------------------------------
-_WORKER: dict[str, Any] = {}
-
-
-def _init_worker(spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float) -> None:
-    from snake_bullet.world import World
-
-    _WORKER["world"] = World(units, spec, physics)
-    _WORKER["coast"] = coast
-
-
-def _simulate_chunk(chunk: list[Key]) -> list[tuple[Key, Value]]:
-    world, coast = _WORKER["world"], _WORKER["coast"]
-    return [(key, simulate_primitive(world, key[0], key[1], coast)) for key in chunk]
-
-
-def fill(
-    cache: PrimitiveCache,
-    pairs: Sequence[Key],
-    jobs: int = 1,
-    progress: Callable[[int], None] | None = None,
-    chunk_size: int = 16,
-) -> int:
-    """Simulate every missing canonical pair, in ``jobs`` worker processes; returns how
-    many were simulated (a mirror couple counts once)."""
-    todo = cache.missing(pairs)
-    if not todo:
-        return 0
-    chunks = [todo[i : i + chunk_size] for i in range(0, len(todo), chunk_size)]
-    coast = cache.validity.coast_duration
-    if jobs <= 1:
-        _init_worker(cache.spec, cache.units, cache.physics, coast)
-        try:
-            for chunk in chunks:
-                cache.add(_simulate_chunk(chunk))
-                if progress:
-                    progress(len(chunk))
-        finally:
-            _WORKER.pop("world").close()
-    else:
-        import multiprocessing
-
-        context = multiprocessing.get_context("spawn")
-        with context.Pool(
-            jobs,
-            initializer=_init_worker,
-            initargs=(cache.spec, cache.units, cache.physics, coast),
-        ) as pool:
-            for results in pool.imap_unordered(_simulate_chunk, chunks):
-                cache.add(results)
-                if progress:
-                    progress(len(results))
-    return len(todo)

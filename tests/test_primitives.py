@@ -17,6 +17,7 @@ import pytest
 from snake_bullet import primitives
 from snake_bullet.backends import CachedBackend, FullBackend, make_backend, reachable_pairs
 from snake_bullet.errors import CacheError, ConfigError
+from snake_bullet.fill import fill
 from snake_bullet.io import write_checked_arrays
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import compose
@@ -26,7 +27,6 @@ from snake_bullet.primitives import (
     Validity,
     canonical_pair,
     canonical_pairs,
-    fill,
     mirror_pair,
     mirror_value,
     physics_key,

@@ -278,7 +278,7 @@ def test_a_failed_start_leaves_no_run_directory(tmp_path: Path, monkeypatch):
 
     monkeypatch.setattr(run_module, "prefill_cache", fail)
     with pytest.raises(CacheError):
-        train(_tiny(), tmp_path / "run", cache_dir=str(tmp_path / "cache"), jobs=1)
+        train(_tiny(), tmp_path / "run", cache_dir=str(tmp_path / "cache"), jobs=1, prefill=True)
     assert not (tmp_path / "run").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no staging folder left either
 
@@ -311,19 +311,20 @@ def test_disk_full_is_one_line_and_exit_2(
 ):
     import errno
 
-    from snake_bullet import primitives
+    from snake_bullet import cache_store
 
     def full(path: Any, *args: Any, **kwargs: Any) -> None:
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr(primitives, "write_checked_arrays", full)
+    monkeypatch.setattr(cache_store, "write_checked_arrays", full)
+    monkeypatch.setattr(cache_store, "create_journal", full)
     (tmp_path / "tiny.toml").write_text(BAD.tiny_toml(), encoding="utf-8")
     code = main(["cache", "fill", "--config", str(tmp_path / "tiny.toml"), "--cache-dir",
                  str(tmp_path / CACHE), "--jobs", "1"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2
     assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
-    assert not (tmp_path / CACHE).exists()
+    assert not list((tmp_path / CACHE).glob("*.sbc")) + list((tmp_path / CACHE).glob("*.journal"))
 
 
 # -- 3. corruption -------------------------------------------------------------------------

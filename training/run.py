@@ -23,7 +23,6 @@ import math
 import os
 import shutil
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -31,7 +30,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from snake_bullet import fill
 from snake_bullet.errors import RunDirError
+from snake_bullet.feasibility import check_feasible
+from snake_bullet.fill import default_jobs
 from snake_bullet.io import (
     atomic_write_text,
     check_writable_dir,
@@ -300,12 +302,18 @@ def train(
     cache_dir: str | None = None,
     jobs: int | None = None,
     progress: Callable[[int, int, int], None] | None = None,
-    prefill: bool = True,
+    prefill: bool = False,
 ) -> dict[str, Any]:
-    """Run (or resume) a training run into ``out``; returns the summary."""
+    """Run (or resume) a training run into ``out``; returns the summary.
+
+    On the cached backend the primitives the run reaches are simulated on demand by
+    ``jobs`` workers (default: all cores) and journaled as they come; ``prefill``
+    simulates every reachable pair first instead (docs/cache.md compares the two).
+    """
+    check_train_feasible(config, jobs)
     run = Run(out, config, resume=resume)
     start = time.perf_counter()
-    with Trainer(config, cache_dir=cache_dir) as trainer:
+    with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(jobs)) as trainer:
         if resume:
             run.load_checkpoint(trainer)
         if prefill and config.backend == "cached":
@@ -350,25 +358,24 @@ def train(
 
 
 def prefill_cache(trainer: Trainer, jobs: int | None = None) -> int:
-    """Simulate every reachable primitive missing from the cache, in parallel."""
-    import os
+    """Simulate every reachable primitive missing from the trainer's cache, in parallel."""
+    from snake_bullet.backends import CachedBackend
 
-    from tqdm import tqdm
-
-    from snake_bullet.backends import reachable_pairs
-    from snake_bullet.primitives import fill
-
-    cache = trainer.backend.cache  # type: ignore[attr-defined]
-    todo = cache.missing(reachable_pairs(trainer.graph))
-    if not todo:
+    if not isinstance(trainer.backend, CachedBackend):
         return 0
-    workers = jobs or os.cpu_count() or 1
-    with tqdm(
-        total=len(todo), desc="filling primitive cache", unit="prim", file=sys.stderr, disable=None
-    ) as bar:
-        count = fill(cache, todo, jobs=workers, progress=bar.update)
-    cache.save()
-    return count
+    return fill.prefill(trainer.backend.cache, trainer.graph, jobs)
+
+
+def check_train_feasible(config: TrainConfig, jobs: int | None = None) -> None:
+    """Refuse, before any work, a cached-backend run whose graph is too large to fill."""
+    if config.backend == "cached":
+        check_feasible(
+            config.task.shape(config.robot.units),
+            config.task.actions_deg,
+            config.task.joint_limit_deg,
+            default_jobs(jobs),
+            what="a cached-backend run",
+        )
 
 
 def evaluate(
@@ -382,7 +389,8 @@ def evaluate(
             check_writable_file(gif)
         except OSError as exc:
             raise RunDirError(f"cannot write {str(gif)!r}: {exc.strerror or exc}") from None
-    with Trainer(config, cache_dir=cache_dir) as trainer:
+    check_train_feasible(config)
+    with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(None)) as trainer:
         run.load_checkpoint(trainer)
         if (run.dir / "qtable.npz").is_file():
             trainer.qtable = QTable.load(run.dir / "qtable.npz", config.learning.qtable_budget_mb)
@@ -400,4 +408,12 @@ def evaluate(
         return summary
 
 
-__all__ = ["SUCCESS", "Interrupted", "Run", "evaluate", "prefill_cache", "train"]
+__all__ = [
+    "SUCCESS",
+    "Interrupted",
+    "Run",
+    "check_train_feasible",
+    "evaluate",
+    "prefill_cache",
+    "train",
+]

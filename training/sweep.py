@@ -1,9 +1,11 @@
 """Learning sweep over body length N, action memory p and seed: resumable and parallel.
 
 Every ``(N, p, seed)`` cell is one full training run of the paper's learner on
-the cached backend.  Before any cell starts, the primitive cache of each N is
-filled once, in parallel, with every reachable ``(shape, target)`` pair, so the
-cells only read it (a rare lazy miss in a cell is still correct).
+the cached backend.  Before any cell starts, the primitive cache of each small N
+(at most ``PREFILL_MAX_PAIRS`` reachable pairs) is filled once, in parallel, with
+every reachable ``(shape, target)`` pair: a cell at N = 9 reaches 98% of them, and
+many cells share one N.  Larger N fill on demand inside the cells, which share the
+cache's journal, so a primitive one cell simulated is read by the next.
 
 On disk, ``DIR/sweep.json`` records the base config (without the four per-cell
 keys), ``DIR/cells/<cell>.json`` holds one finished cell (its row, learning
@@ -30,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from snake_bullet.errors import ConfigError, RunDirError, expected
+from snake_bullet.fill_ray import import_ray
 from snake_bullet.io import atomic_write_text, check_writable_dir
 from training.config import TrainConfig, diff_configs
 from training.sweep_cells import (
@@ -47,8 +50,9 @@ from training.sweep_results import COLUMNS, results_csv
 FORMAT = "snake-bullet-sweep"
 VERSION = 1
 EXECUTORS = ("local", "ray")
-#: Skip the exhaustive pre-fill when the propagation graph exceeds this many shapes.
-PREFILL_MAX_NODES = 200_000
+#: Pre-fill an N's cache when it has at most this many reachable pairs (N <= 11); above
+#: that a cell reaches a small part of them (docs/cache.md), so the cells fill on demand.
+PREFILL_MAX_PAIRS = 20_000
 
 
 def _stderr(message: str) -> None:
@@ -78,6 +82,10 @@ class Sweep:
             raise ConfigError(expected("sweep cells", "at least one", list(cells)))
         for cell in cells:
             cell.config(config)  # validates every cell before anything runs
+        from training.run import check_train_feasible
+
+        for units in sorted({c.units for c in cells}):
+            check_train_feasible(config.replace(**{"robot.units": units}), jobs)
         self.out = Path(out_dir)
         try:  # now, not after the cache pre-fill and the first cells
             check_writable_dir(self.out)
@@ -284,12 +292,13 @@ def prefill(
     progress: bool = True,
     notify: Callable[[str], None] = _stderr,
 ) -> dict[int, int]:
-    """Simulate, in ``jobs`` processes, every reachable primitive of each N that the cache
-    lacks; returns how many were simulated per N.  A no-op for the ``full`` backend."""
-    from tqdm import tqdm
-
-    from snake_bullet.backends import reachable_pairs
-    from snake_bullet.primitives import PrimitiveCache, fill
+    """For each N with at most :data:`PREFILL_MAX_PAIRS` reachable pairs, simulate (in
+    ``jobs`` processes, through :func:`snake_bullet.fill.prefill`) every one the cache
+    lacks; returns how many per N.  Larger N fill on demand in the cells.  A no-op for
+    the ``full`` backend."""
+    from snake_bullet import fill
+    from snake_bullet.feasibility import count_pairs
+    from snake_bullet.primitives import PrimitiveCache
     from training.task import make_graph
 
     if config.backend != "cached":
@@ -297,42 +306,20 @@ def prefill(
     simulated: dict[int, int] = {}
     for n in sorted(set(units)):
         config_n = config.replace(**{"robot.units": n})
-        graph = make_graph(config_n)
-        try:
-            graph.expand_all(max_nodes=PREFILL_MAX_NODES)
-        except ConfigError:
+        task = config_n.task
+        pairs = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
+        if pairs is None or pairs > PREFILL_MAX_PAIRS:
             notify(
-                f"prefill: N={n} has more than {PREFILL_MAX_NODES:,} reachable shapes; "
-                "not pre-filling, the cache fills lazily"
+                f"prefill: N={n} has {'an uncounted number of' if pairs is None else f'{pairs:,}'}"
+                f" reachable pairs (prefill limit {PREFILL_MAX_PAIRS:,}); its cells fill on demand"
             )
             continue
-        pairs = reachable_pairs(graph)
         cache = PrimitiveCache(config_n.robot.spec, n, config_n.physics, cache_dir)
-        todo = cache.missing(pairs)
         try:
-            with tqdm(
-                total=len(todo),
-                desc=f"prefill N={n}",
-                unit="prim",
-                file=sys.stderr,
-                disable=not progress or not todo or None,
-            ) as bar:
-                simulated[n] = fill(
-                    cache, todo, jobs=jobs or os.cpu_count() or 1, progress=bar.update
-                )
+            simulated[n] = fill.prefill(
+                cache, make_graph(config_n), jobs, progress, desc=f"prefill N={n}"
+            )
             cache.save()
         finally:
             cache.close()
     return simulated
-
-
-def import_ray() -> Any:
-    """``ray``, or a one-line :class:`ConfigError` saying how to install it."""
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError(
-            "--executor ray needs the optional dependency ray (pip install 'snake-bullet[ray]' "
-            "or pip install 'ray>=2.9')"
-        ) from None
-    return ray

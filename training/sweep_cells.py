@@ -112,7 +112,7 @@ def run_cell(
     config = cell.config(base_config(base))
     if primitives is not None and config.backend == "cached":
         _ensure_primitives(config, cache_dir, primitives)
-    with Trainer(config, cache_dir=cache_dir) as trainer:
+    with Trainer(config, cache_dir=cache_dir, progress=False) as trainer:
         trainer.learn()
         greedy = trainer.greedy_rollout()
         history = trainer.history

@@ -37,9 +37,12 @@ def backend_for(
     *,
     name: str | None = None,
     notify: Callable[[str], None] | None = None,
+    jobs: int = 1,
+    progress: bool = True,
 ) -> Backend:
     """The config's backend (or ``name``) on ``graph``: node ids are per graph, so the
-    task that steps it must share the graph."""
+    task that steps it must share the graph.  ``jobs`` workers simulate missing
+    primitives on demand (cached backend)."""
     return make_backend(
         name or config.backend,
         config.robot.spec,
@@ -49,6 +52,8 @@ def backend_for(
         config.task.start_pose,
         cache_dir,
         notify,
+        jobs=jobs,
+        progress=progress,
     )
 
 

@@ -48,7 +48,10 @@ class Trainer:
         backend: Backend | None = None,
         cache_dir: str | None = None,
         notify: Callable[[str], None] | None = None,
+        jobs: int = 1,
+        progress: bool = True,
     ) -> None:
+        """``jobs`` worker processes simulate missing primitives on demand (cached backend)."""
         self.config = config
         self.graph = make_graph(config)
         self.encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
@@ -70,7 +73,9 @@ class Trainer:
         self.backend = (
             backend
             if backend is not None
-            else backend_for(config, self.graph, cache_dir, notify=notify)
+            else backend_for(
+                config, self.graph, cache_dir, notify=notify, jobs=jobs, progress=progress
+            )
         )
 
     def close(self) -> None:

@@ -52,8 +52,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("snake-bullet: interrupted", file=sys.stderr)
         return 130
     args = parser.parse_args(list(argv) if argv is not None else None)
+    from snake_bullet.fill import Terminated, sigterm_as_interrupt
+
     try:
-        return int(args.func(args) or 0)
+        with sigterm_as_interrupt():  # SIGTERM stops like Ctrl-C: pools shut down, one line
+            return int(args.func(args) or 0)
     except SnakeBulletError as exc:
         print(f"snake-bullet {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -61,6 +64,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f": {exc.filename!r}" if exc.filename else ""
         print(f"snake-bullet {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
+    except Terminated:
+        print(f"snake-bullet {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"snake-bullet {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from typing import Any
 
 from training.cli._types import directory, positive_int, worker_count, writable_directory
@@ -23,53 +22,81 @@ def add_parser(sub: Any) -> None:
         "--jobs",
         type=worker_count,
         default=os.cpu_count() or 1,
-        help="worker processes (default: all cores)",
+        help="worker processes (default: all cores; with ray: local Ray CPUs)",
+    )
+    fill.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="local worker processes, or shards over a Ray cluster (docs/cluster_fill.md)",
+    )
+    fill.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
+    fill.add_argument(
+        "--shard-size", type=positive_int, default=256, help="pairs per Ray task (default 256)"
     )
     fill.set_defaults(func=_fill)
     info.set_defaults(func=_info)
 
 
-def _cache(args: argparse.Namespace) -> Any:
+def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
+    """The config and its cache, after the feasibility check (which builds no graph)."""
+    from snake_bullet.feasibility import check_feasible
     from snake_bullet.primitives import PrimitiveCache
     from training.config import load_config
-    from training.task import make_graph
 
     config = load_config(args.config, **{"robot.units": args.units})
+    task = config.task
+    check_feasible(
+        task.shape(config.robot.units), task.actions_deg, task.joint_limit_deg, jobs, "cache fill"
+    )
     cache = PrimitiveCache(config.robot.spec, config.robot.units, config.physics, args.cache_dir)
-    return config, cache, make_graph(config)
+    return config, cache
 
 
 def _fill(args: argparse.Namespace) -> int:
     import time
 
-    from tqdm import tqdm
+    from snake_bullet import fill
+    from training.task import make_graph
 
-    from snake_bullet.backends import reachable_pairs
-    from snake_bullet.primitives import fill
+    if args.executor == "ray":
+        from snake_bullet.fill_ray import import_ray
 
-    _, cache, graph = _cache(args)
-    pairs = reachable_pairs(graph)
-    todo = cache.missing(pairs)
-    start = time.perf_counter()
-    with tqdm(
-        total=len(todo), desc="primitives", unit="prim", file=sys.stderr, disable=None
-    ) as bar:
-        fill(cache, todo, jobs=args.jobs, progress=bar.update)
-    cache.save()
+        import_ray()  # the install hint before any work
+    config, cache = _setup(args, args.jobs)
+    try:
+        graph = make_graph(config)
+        start = time.perf_counter()
+        pairs = fill.reachable_pairs(graph)
+        if args.executor == "ray":
+            from snake_bullet.fill_ray import ray_fill
+
+            simulated = ray_fill(
+                cache, pairs, address=args.address, cpus=args.jobs, shard_size=args.shard_size
+            )
+            where = f"Ray ({args.address or f'local, {args.jobs} CPUs'})"
+        else:
+            simulated = fill.prefill(cache, graph, args.jobs)
+            where = f"{args.jobs} jobs"
+        cache.save()
+    finally:
+        cache.close()
+    drift, turn = cache.worst_drift()
     print(
-        f"{len(pairs)} reachable primitives, {len(todo)} simulated in "
-        f"{time.perf_counter() - start:.1f} s with {args.jobs} jobs; max residual speed "
-        f"{cache.max_residual():.2e} m/s; cache: {cache.path}"
+        f"{len(pairs)} reachable pairs, {simulated} simulated (mirror couples count once) in "
+        f"{time.perf_counter() - start:.1f} s with {where}; worst coast drift {drift:.2e} m, "
+        f"turn {turn:.2e} rad; cache: {cache.path}"
     )
     return 0
 
 
 def _info(args: argparse.Namespace) -> int:
-    from snake_bullet.backends import reachable_pairs
+    from snake_bullet.fill import reachable_pairs
     from snake_bullet.primitives import canonical_pairs
+    from training.task import make_graph
 
-    _, cache, graph = _cache(args)
-    pairs = reachable_pairs(graph)
+    config, cache = _setup(args, 1)
+    pairs = reachable_pairs(make_graph(config))
     couples = len(canonical_pairs(pairs))
     drift, turn = cache.worst_drift()
     print(

@@ -62,7 +62,16 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     p.add_argument("--checkpoint-every", type=positive_int, help="trials between checkpoints")
-    p.add_argument("--jobs", type=worker_count, help="workers for the cache pre-fill")
+    p.add_argument(
+        "--jobs",
+        type=worker_count,
+        help="workers simulating missing primitives (default: all cores)",
+    )
+    p.add_argument(
+        "--prefill",
+        action="store_true",
+        help="simulate every reachable primitive first (default: only those the run reaches)",
+    )
     p.set_defaults(func=_run)
 
 
@@ -115,6 +124,7 @@ def _run(args: argparse.Namespace) -> int:
             cache_dir=args.cache_dir,
             jobs=args.jobs,
             progress=progress,
+            prefill=args.prefill,
         )
     except Interrupted as exc:
         for bar in bars:

@@ -1,0 +1,194 @@
+"""Fill costs: the cold paper run then and now, and on-demand filling for N = 5..15.
+
+Every time is printed next to a reference measured in the same run, because this
+machine's speed drifts 2-3x and other jobs share its cores: the reference is the
+mean time of one primitive over a fixed set of 24 N = 9 pairs, simulated serially
+in this process (``ref ms``), measured before and after each part.
+
+Parts (``--parts``, default all):
+
+``cold``
+    The paper run (training/configs/paper.toml: N = 9, 20,000 trials) with an empty
+    cache, through ``snake-bullet train --jobs J``, timed from outside: once with the
+    code of ``--baseline`` (a checkout of the commit before on-demand filling, e.g.
+    ``git worktree add --detach /tmp/base 4d30b90``), then with this tree (on demand,
+    the default), then with this tree and ``--prefill``.  The histories must match.
+``scaling``
+    For each ``--units`` N: ms per primitive (16 reachable pairs simulated serially),
+    then a cold 20,000-trial paper-like run (the paper config at that N, p = 8) on
+    demand with J workers, stopped after ``--budget`` seconds: trials done, pairs
+    reached, pairs simulated (reached plus look-ahead) and the reachable count.
+
+Usage::
+
+    python benchmarks/fill_scaling.py --baseline /tmp/base --jobs 2
+    python benchmarks/fill_scaling.py --parts scaling --units 5,7,9,11,13 --budget 1200
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from snake_bullet.feasibility import count_pairs  # noqa: E402
+from snake_bullet.primitives import simulate_primitive  # noqa: E402
+from snake_bullet.propagation import ShapeGraph  # noqa: E402
+from training.config import load_config  # noqa: E402
+
+PAPER = ROOT / "training" / "configs" / "paper.toml"
+
+
+def sample_pairs(units: int, count: int) -> list:
+    """``count`` reachable pairs spread evenly over the sorted list (fixed, no RNG)."""
+    config = load_config(PAPER, **{"robot.units": units})
+    task = config.task
+    graph = ShapeGraph(task.shape(units), task.actions_deg, task.joint_limit_deg)
+    pairs, node = [], graph.root
+    for i in range(count * 3):  # a fixed, varied action string from the start
+        succ = graph.successors(node)
+        a = (i // 3 + i) % 2 if succ[(i // 3 + i) % 2] >= 0 else 1 - (i // 3 + i) % 2
+        pairs.append((graph.states[node].angles, graph.states[succ[a]].angles))
+        node = succ[a]
+    pairs = sorted(set(pairs))
+    step = max(1, len(pairs) // count)
+    return pairs[::step][:count]
+
+
+def ms_per_primitive(units: int, count: int = 16) -> float:
+    from snake_bullet.world import World
+
+    config = load_config(PAPER, **{"robot.units": units})
+    pairs = sample_pairs(units, count)
+    world = World(units, config.robot.spec, config.physics)
+    try:
+        simulate_primitive(world, *pairs[0])  # warm-up
+        start = time.perf_counter()
+        for p in pairs:
+            simulate_primitive(world, *p)
+        return (time.perf_counter() - start) / len(pairs) * 1000
+    finally:
+        world.close()
+
+
+_REF_PAIRS: list = []
+
+
+def reference() -> float:
+    """ms per primitive over the fixed 24 N = 9 pairs (the yardstick of every time)."""
+    global _REF_PAIRS
+    if not _REF_PAIRS:
+        _REF_PAIRS = sample_pairs(9, 24)
+    from snake_bullet.world import World
+
+    config = load_config(PAPER)
+    world = World(9, config.robot.spec, config.physics)
+    try:
+        start = time.perf_counter()
+        for p in _REF_PAIRS:
+            simulate_primitive(world, *p)
+        return (time.perf_counter() - start) / len(_REF_PAIRS) * 1000
+    finally:
+        world.close()
+
+
+def _train(tree: Path, work: Path, label: str, jobs: int, extra: list[str]) -> tuple[float, str]:
+    out, cache = work / f"run-{label}", work / f"cache-{label}"
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    cmd = [sys.executable, "-m", "training.cli", "train", "--config", str(PAPER), "--out",
+           str(out), "--cache-dir", str(cache), "--jobs", str(jobs), *extra]  # fmt: skip
+    start = time.perf_counter()
+    subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True)
+    wall = time.perf_counter() - start
+    digest = hashlib.sha256((out / "history.csv").read_bytes()).hexdigest()[:12]
+    return wall, digest
+
+
+def part_cold(baseline: Path | None, jobs: int) -> None:
+    print(f"## cold paper run (N = 9, 20,000 trials, empty cache, --jobs {jobs})")
+    print("| code | wall s | ref ms before | ref ms after | wall / ref ms | history |")
+    print("|---|---|---|---|---|---|")
+    runs = []
+    if baseline is not None:
+        runs.append(("today (baseline tree), prefill", baseline, []))
+    runs.append(("this tree, on demand (default)", ROOT, []))
+    runs.append(("this tree, --prefill", ROOT, ["--prefill"]))
+    with tempfile.TemporaryDirectory() as tmp:
+        digests = set()
+        for index, (label, tree, extra) in enumerate(runs):
+            before = reference()
+            wall, digest = _train(tree, Path(tmp), str(index), jobs, extra)
+            after = reference()
+            digests.add(digest)
+            ref = (before + after) / 2
+            ratio = f"{wall / ref * 1000:.0f}"
+            cells = [label, f"{wall:.1f}", f"{before:.1f}", f"{after:.1f}", ratio]
+            print("| " + " | ".join([*cells, digest]) + " |", flush=True)
+        print(f"\nhistories identical: {len(digests) == 1}\n")
+
+
+def part_scaling(units_list: list[int], trials: int, jobs: int, budget: float) -> None:
+    from training.trainer import Trainer
+
+    print(f"## on-demand scaling ({trials:,}-trial paper-like runs, p = 8, --jobs {jobs}, "
+          f"budget {budget:.0f} s per N)")  # fmt: skip
+    print("| N | ms / primitive | ref ms | reachable pairs | trials done | pairs reached | "
+          "reached / reachable | pairs simulated | wall s | wall / ref ms |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for n in units_list:
+        ref = reference()
+        ms = ms_per_primitive(n)
+        config = load_config(PAPER, **{"robot.units": n, "learning.trials": trials})
+        task = config.task
+        total = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            note = ""
+            try:
+                with Trainer(config, cache_dir=tmp, jobs=jobs, progress=False) as trainer:
+                    while len(trainer.history) < trials:
+                        trainer.learn(trials=min(trials, len(trainer.history) + 250))
+                        if time.perf_counter() - start > budget:
+                            note = " (budget)"
+                            break
+                    backend = trainer.backend
+                    reached = len(backend.memo)  # type: ignore[attr-defined]
+                    simulated = backend.primitives_simulated
+                    done = len(trainer.history)
+            except Exception as exc:  # e.g. the validity guard at this N
+                print(f"| {n} | {ms:.1f} | {ref:.1f} | {total:,} | refused: {exc} |||||")
+                continue
+            wall = time.perf_counter() - start
+        print(f"| {n} | {ms:.1f} | {ref:.1f} | {total:,} | {done:,}{note} | {reached:,} | "
+              f"{reached / total:.1%} | {simulated:,} | {wall:.0f} | {wall / ref * 1000:.0f} |",
+              flush=True)  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--parts", default="cold,scaling")
+    parser.add_argument("--baseline", type=Path, help="checkout of the code before on-demand")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--units", default="5,7,9,11,13,15")
+    parser.add_argument("--trials", type=int, default=20_000)
+    parser.add_argument("--budget", type=float, default=1800.0)
+    args = parser.parse_args()
+    parts = args.parts.split(",")
+    print(f"load average at start: {os.getloadavg()}")
+    if "cold" in parts:
+        part_cold(args.baseline, args.jobs)
+    if "scaling" in parts:
+        part_scaling([int(u) for u in args.units.split(",")], args.trials, args.jobs, args.budget)
+    print(f"load average at end: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
