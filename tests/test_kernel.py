@@ -412,3 +412,52 @@ def test_state_index_must_fit_int64(past, ok):
     else:
         with pytest.raises(ConfigError, match="int64"):
             load_config(**{"encoding.past": past})
+
+
+class _ImpureView:
+    """A real cached backend that calls itself impure, so the trainer runs the readable
+    loop (``ReachTask`` + ``select_action`` + eq. 1) on exactly the same primitives."""
+
+    pure = False
+
+    def __init__(self, backend) -> None:
+        self._backend = backend
+        self.name = backend.name
+
+    def __getattr__(self, name: str):
+        return getattr(self._backend, name)
+
+
+@pytest.mark.parametrize(
+    ("units", "past"),
+    [(5, 4), (6, 5)],
+)
+def test_kernel_matches_the_readable_loop_on_a_real_cache(tmp_path, units, past):
+    """The compiled loop against the readable loop on real PyBullet primitives.
+
+    The kernel-vs-readable cases above run on kinematic fakes; this one reads the real
+    memo (shapes, mirror couples, the exact floats PyBullet gave).  Mutation tried: the
+    kernel reading the other action's displacement (``displacement[pair ^ 1]`` in
+    ``training/kernel.py``) fails it, as does swapping ``dx``/``dy`` in its pose update.
+    """
+    config = load_config(
+        **{
+            "robot.units": units,
+            "encoding.past": past,
+            "task.goal": (-0.8, 0.4),
+            "task.max_steps": 80,
+            "learning.trials": 300,
+        }
+    )
+    cache_dir = str(tmp_path / "cache")
+    with Trainer(config, cache_dir=cache_dir) as compiled:
+        compiled.learn()
+    with Trainer(config, cache_dir=cache_dir) as reference:
+        reference.backend = _ImpureView(reference.backend)
+        reference.learn()
+        assert reference._loop is None and compiled._loop is not None
+        assert reference.backend.primitives_simulated == 0  # all read from the same file
+    _assert_same(compiled, reference)
+    # Direction penalties occur (only the integrated head pose can cause them), and so do
+    # joint penalties and timeouts; a random-ish N <= 5 gait rarely reaches a goal here.
+    assert {PENALTY_DIRECTION, 2, 3} <= set(compiled.history.outcome)
