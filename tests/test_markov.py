@@ -11,11 +11,14 @@ from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import propagate
 from training import cli
 from training.markov import (
+    MAX_PAIRS,
     _count_numpy,
     _count_python,
+    _pack,
     _starts,
     angle_bin,
     enumerate_histories,
+    estimated_pairs,
     markov_check,
     markov_details,
 )
@@ -109,6 +112,9 @@ def test_enumerate_histories_counts_match_check() -> None:
         ("random", 2, 3, 5),
         ("random", 3, 1, 10),
         ("random", 6, 5, 1),
+        # Keys of these need two int64 words (11^13 * 5^6 * 2^6 > 2^62): the bytes path.
+        ("straight", 13, 6, 10),
+        ("random", 12, 2, 5),
     ],
 )
 def test_vectorised_engine_matches_reference(
@@ -176,6 +182,13 @@ def test_large_n_runs_on_the_vectorised_engine(monkeypatch) -> None:
     assert aliased["observations"] < aliased["state_history_pairs"]
 
 
+@pytest.mark.parametrize("units", [11, 13, 15])
+def test_paper_prediction_holds_up_to_fifteen_units(units: int) -> None:
+    """The threshold is exact at the long bodies too: aliased at P = N-2, Markov at N-1."""
+    assert markov_check(units, units - 2, angle_bin_deg=5)["aliased_observations"] > 0
+    assert markov_check(units, units - 1, angle_bin_deg=5)["aliased_observations"] == 0
+
+
 def test_random_start_breaks_markov_even_with_long_history() -> None:
     result = markov_check(3, 4, angle_bin_deg=1, initial="random")
     assert result["aliased_observations"] == result["observations"]
@@ -231,3 +244,66 @@ def test_cli_bad_input(main, capsys: pytest.CaptureFixture[str], argv: list[str]
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_pack_is_exact_across_words() -> None:
+    """Rows equal iff their digits are equal, also when the key spans several words;
+    mutation: dropping the word split (one int64) makes the last two rows collide."""
+    big = 1 << 40
+    cols = [
+        (np.array([1, 1, 2, 1, 1]), big),
+        (np.array([3, 3, 3, 4, 3 + (1 << 22)]), big),
+        (np.array([0, 0, 0, 0, 0]), 2),
+    ]
+    key = _pack(cols)
+    assert key.dtype.kind == "V"
+    assert [bool(key[0] == key[i]) for i in range(5)] == [True, True, False, False, False]
+    assert _pack([(np.array([5, 7]), 11)]).dtype == np.int64
+
+
+@pytest.mark.parametrize(
+    ("units", "past", "initial"),
+    [
+        *[(2, 0, "straight"), (3, 5, "straight"), (6, 2, "straight"), (9, 8, "straight")],
+        *[(10, 11, "straight"), (13, 4, "straight"), (2, 4, "random"), (3, 1, "random")],
+        *[(5, 4, "random"), (8, 3, "random"), (9, 9, "random")],
+    ],
+)
+def test_size_estimate_equals_the_enumerated_count(units: int, past: int, initial: str) -> None:
+    """The transfer-matrix count equals the enumerated pairs exactly.  Mutations: keeping
+    every joint's limit at every lag (not only joints the change has reached) is low for
+    random starts; counting windows once per lag-mask instead of per offset pattern
+    is low at N = 3, 4."""
+    starts = _starts(units, initial, np.random.default_rng(0), 64, 25)
+    pairs = markov_details(units, past, initial=initial, samples=64)["state_history_pairs"]
+    assert estimated_pairs(units, past, starts) == pairs
+
+
+@pytest.mark.parametrize(
+    ("units", "past", "initial"), [(40, 39, "straight"), (5, 60, "straight"), (24, 30, "random")]
+)
+def test_beyond_enumeration_refuses_at_once(units: int, past: int, initial: str) -> None:
+    """Each of these used to run without end (N = 40, P = 39 from the issue)."""
+    with pytest.raises(ConfigError, match=r"would enumerate about .* pairs"):
+        markov_check(units, past, initial=initial)
+    if initial == "straight":
+        with pytest.raises(ConfigError, match="would enumerate"):
+            enumerate_histories(units, past)
+
+
+def test_the_limit_sits_between_enumerable_and_not() -> None:
+    """N = 15, P = 16 (the tables' corner) fits; P = 24 at N = 15 does not."""
+    assert estimated_pairs(15, 16, [(0,) * 15]) < MAX_PAIRS < estimated_pairs(15, 24, [(0,) * 15])
+
+
+def test_too_many_samples_refused_before_drawing(main, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["markov-check", "--units", "5", "--past", "4", "--initial", "random"]
+    assert main([*argv, "--samples", str(10**12)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "samples" in err
+
+
+def test_cli_refusal_is_one_line(main, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["markov-check", "--units", "40", "--past", "39"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "would enumerate about 1.6e+12" in err

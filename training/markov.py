@@ -44,6 +44,8 @@ ACTIONS: tuple[int, ...] = TaskConfig.actions_deg
 LIMIT_DEG: int = TaskConfig.joint_limit_deg
 #: Enumerate every in-limit grid start up to this many shapes, sample above it.
 MAX_EXHAUSTIVE_STARTS = 20_000
+#: docs/markov_tables.md covers N = 2..this, with P up to N + 1.
+TABLE_MAX_UNITS = 15
 DEFAULT_SAMPLES = 1024
 
 
@@ -136,12 +138,86 @@ def enumerate_histories(
     shape = (0,) * units if initial is None else tuple(initial)
     if len(shape) != units:
         raise ConfigError(expected("initial shape length", f"{units} angles", shape))
+    if tuple(actions) == ACTIONS and limit_deg == LIMIT_DEG:
+        check_size(units, past, [shape], "given")
     graph = ShapeGraph(shape, actions, limit_deg)
     n_actions = len(graph.actions)
     return [
         (graph.states[s], _decode(k, v, n_actions))
         for s, k, v in sorted(_reach(graph, [graph.root], past))
     ]
+
+
+#: Refuse checks estimated above this many (state, history) pairs: about 100 bytes
+#: each at the peak, so ~2 GB, and about a minute on one core.
+MAX_PAIRS = 20_000_000
+
+
+def _lag_masks(
+    starts: Sequence[Sequence[int]], memory: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per start: the head cell (on the grid, 0..2g), the joints' offsets from the head
+    and, per lag 0..memory, the head cells that keep every joint the head's change of
+    that lag has reached within the limits."""
+    step = math.gcd(*ACTIONS)
+    top = 2 * (LIMIT_DEG // step)
+    cells = np.array([[a // step for a in s] for s in starts], dtype=np.int64) + top // 2
+    offsets = cells - cells[:, :1]
+    lags = np.minimum(np.arange(memory + 1), cells.shape[1] - 1)  # joints 1..lag+1
+    low = -np.minimum.accumulate(offsets, axis=1)[:, lags]  # (starts, lags)
+    high = top - np.maximum.accumulate(offsets, axis=1)[:, lags]
+    grid = np.arange(top + 1)
+    masks = (grid >= low[..., None]) & (grid <= high[..., None])  # (starts, lags, cells)
+    return cells[:, 0], offsets, masks.astype(np.float64)
+
+
+def estimated_pairs(
+    units: int, past: int, starts: Sequence[Sequence[int]], cap: float = 1e18
+) -> float:
+    """How many ``(state, history)`` pairs the check enumerates, without enumerating.
+
+    Under propagation joint ``i`` at step ``t`` is its start angle plus the head's
+    total change up to step ``t-i+1``, so a trial is a ±1 walk of the head on the 5°
+    grid where the position ``l`` steps back must keep joints ``1..l+1`` in limits.
+    A trial of ``t < M = max(P, N-1)`` steps is its own pair (short histories, or a
+    pending register still holding the start); from ``t = M`` on a pair is fixed by
+    the start's joint offsets and the last ``M+1`` head positions.  So the count is
+    the valid walks of every length ``< M`` from each start, plus, once per offset
+    pattern, the valid ``M``-step windows: transfer-matrix products, float, saturating
+    at ``cap``.  tests/test_markov.py checks it against the enumerated count.
+    """
+    memory = max(past, units - 1)
+    heads, offsets, masks = _lag_masks(starts, memory)
+    width = masks.shape[2]
+    move = np.zeros((width, width))
+    move[np.arange(width - 1), np.arange(1, width)] = 1.0
+    move += move.T
+    total = 0.0
+    for length in range(memory):  # trials shorter than M: per start, all distinct
+        walk = np.eye(width)[heads]
+        for lag in range(length - 1, -1, -1):  # the oldest step first
+            walk = np.minimum((walk @ move) * masks[:, lag], cap)
+        count = float(walk.sum())
+        total += count
+        if count == 0 or total >= cap:
+            break
+    _, first = np.unique(offsets, axis=0, return_index=True)  # once per offset pattern
+    window = masks[first, memory]
+    for lag in range(memory - 1, -1, -1):
+        window = np.minimum((window @ move) * masks[first, lag], cap)
+    return min(total + float(window.sum()), cap)
+
+
+def check_size(units: int, past: int, starts: Sequence[Sequence[int]], initial: str) -> float:
+    """Refuse, before any enumeration, a check estimated above :data:`MAX_PAIRS` pairs."""
+    size = estimated_pairs(units, past, starts, cap=1e300)
+    if size > MAX_PAIRS:
+        raise ConfigError(
+            f"markov check N={units} P={past} ({initial} start) would enumerate about "
+            f"{size:.2g} (state, history) pairs, more than the {MAX_PAIRS:,} it can hold "
+            "in memory; reduce N or P (a straight start needs about 2^max(P, N-1))"
+        )
+    return size
 
 
 def _starts(
@@ -198,18 +274,56 @@ def _sorted_unique(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ordered[keep], order[keep]
 
 
-def _digits(columns: np.ndarray, base: int) -> np.ndarray:
-    """Pack small non-negative integer columns into one int64 (column 0 least significant)."""
-    code = np.zeros(len(columns), dtype=np.int64)
-    for j in range(columns.shape[1] - 1, -1, -1):
-        code = code * base + columns[:, j].astype(np.int64)
-    return code
+#: Digits are packed into words below this, so a word never overflows int64.
+_WORD = 1 << 62
+
+
+def _pack(columns: Sequence[tuple[np.ndarray, int]]) -> np.ndarray:
+    """An exact key per row from mixed-radix digit columns ``(values, radix)``.
+
+    Digits are packed into int64 words, a new word whenever the next radix would
+    overflow; one word is returned as int64, several as fixed-width bytes (big-endian,
+    so equal rows give equal bytes).  Sorting, ``np.unique`` and ``np.isin`` work on
+    both; only equality matters here.  This keeps the enumeration exact for any N
+    without falling back to the Python engine when ``11^N * 2^P`` passes int64.
+    """
+    words: list[np.ndarray] = []
+    code: np.ndarray | None = None
+    span = 1
+    for values, radix in columns:
+        if code is not None and span * radix >= _WORD:
+            words.append(code)
+            code, span = None, 1
+        digits = values.astype(np.int64)
+        code = digits if code is None else code * radix + digits
+        span *= radix
+    if code is not None:
+        words.append(code)
+    if len(words) == 1:
+        return words[0]
+    stacked = np.ascontiguousarray(np.stack(words, axis=1).astype(">i8"))
+    return stacked.view(np.dtype((np.void, 8 * len(words)))).ravel()
+
+
+def _add_new(
+    seen: np.ndarray | None, keys: np.ndarray, index: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Merge sorted distinct ``keys`` into the sorted ``seen``; returns it and the ``index``
+    entries of the keys that were new.  Binary search and one linear insert per layer:
+    re-sorting the growing set every layer dominated the random-start runs (N >= 13)."""
+    if seen is None or not len(seen):
+        return keys, index
+    at = np.searchsorted(seen, keys)
+    found = at < len(seen)
+    found[found] = seen[at[found]] == keys[found]
+    fresh = ~found
+    return np.insert(seen, at[fresh], keys[fresh]), index[fresh]
 
 
 def _count_numpy(
     starts: Sequence[Sequence[int]], past: int, bin_deg: float
-) -> tuple[np.ndarray, np.ndarray, int] | None:
-    """Layered, vectorised version of :func:`_count_python` (None if keys overflow int64).
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Layered, vectorised version of :func:`_count_python`.
 
     Layers ``t < P`` need no de-duplication: their history is the whole trial, so
     equal histories from distinct starts end in distinct states.  From ``t = P``
@@ -223,7 +337,6 @@ def _count_numpy(
     lo = -(LIMIT_DEG // step) * step
     base = 2 * (LIMIT_DEG // step) + 1
     pend_base = 2 * max(abs(a) for a in ACTIONS) // step + 1
-    older = max(0, units - 1 - past)
     offsets, full = _history_codes(past, n_actions)
     codes = offsets[-1] + full
     n_bins = (
@@ -231,41 +344,32 @@ def _count_numpy(
         if bin_deg <= math.gcd(*ACTIONS)
         else max(1, math.ceil(2 * LIMIT_DEG / bin_deg))
     )
-    if (base**units * pend_base**older * full) >= 2**62 or n_bins * codes * base**units >= 2**62:
-        return None
     deltas = np.array(ACTIONS, dtype=np.int8)
     ang = np.array(sorted(set(map(tuple, starts))), dtype=np.int8).reshape(-1, units)
     pend = np.zeros((len(ang), units - 1), dtype=np.int8)
     hist = np.zeros(len(ang), dtype=np.int64)
-    states = np.zeros(n_bins * codes, dtype=np.int64)
-    shapes = np.zeros_like(states)
-    seen = np.empty(0, dtype=np.int64)
-    seen_pairs = np.empty(0, dtype=np.int64)
-    nodes = 0
+    # Observation of every node, and of every new (observation, angles) pair, per layer;
+    # counted once at the end (a bincount per layer over all codes cost most of the time).
+    node_obs: list[np.ndarray] = []
+    pair_obs: list[np.ndarray] = []
+    seen = seen_pairs = None
     k = 0
     while len(ang):
         obs = _bins(ang[:, 0].astype(np.int64), bin_deg, LIMIT_DEG) * codes + offsets[k] + hist
         if k == past:
-            shape_code = _digits((ang - lo) // step, base)
+            shape_cols = [((ang[:, j] - lo) // step, base) for j in range(units)]
             tail = (pend[:, past:] + step * (pend_base // 2)) // step
-            key = (shape_code * pend_base**older + _digits(tail, pend_base)) * full + hist
-            key, first = _sorted_unique(key)
-            fresh = ~np.isin(key, seen, assume_unique=True)
-            first = first[fresh]
+            tail_cols = [(tail[:, j], pend_base) for j in range(tail.shape[1])]
+            key = _pack([*shape_cols, *tail_cols, (hist, full)])
+            seen, first = _add_new(seen, *_sorted_unique(key))
             ang, pend, hist, obs = ang[first], pend[first], hist[first], obs[first]
-            pair = obs * base**units + shape_code[first]
-            seen = np.sort(np.concatenate([seen, key[fresh]]))
-            pair = np.sort(pair)
-            keep = np.ones(len(pair), dtype=bool)
-            keep[1:] = pair[1:] != pair[:-1]
-            pair = pair[keep]
-            pair = pair[~np.isin(pair, seen_pairs, assume_unique=True)]
-            seen_pairs = np.sort(np.concatenate([seen_pairs, pair]))
-            shapes += np.bincount(pair // base**units, minlength=len(shapes))
+            shape_cols = [(c[first], r) for c, r in shape_cols]
+            pair = _pack([(obs, n_bins * codes), *shape_cols])
+            seen_pairs, one = _add_new(seen_pairs, *_sorted_unique(pair))
+            pair_obs.append(obs[one])
         else:  # distinct starts + equal history give distinct angles: no duplicates here
-            shapes += np.bincount(obs, minlength=len(shapes))
-        nodes += len(ang)
-        states += np.bincount(obs, minlength=len(states))
+            pair_obs.append(obs)
+        node_obs.append(obs)
         next_ang, next_pend, next_hist = [], [], []
         for index, delta in enumerate(deltas):
             changes = np.concatenate([np.full((len(ang), 1), delta, dtype=np.int8), pend], axis=1)
@@ -279,8 +383,10 @@ def _count_numpy(
         pend = np.concatenate(next_pend)
         hist = np.concatenate(next_hist)
         k = min(k + 1, past)
-    hit = states > 0
-    return states[hit], shapes[hit], nodes
+    # Both come out sorted by observation code, and every observed code has a shape.
+    _, states = np.unique(np.concatenate(node_obs), return_counts=True)
+    _, shapes = np.unique(np.concatenate(pair_obs), return_counts=True)
+    return states, shapes, int(sum(map(len, node_obs)))
 
 
 def markov_details(
@@ -296,11 +402,11 @@ def markov_details(
     past = _check_int("past", past, 0)
     samples = _check_int("samples", samples, 1)
     angle_bin(0, angle_bin_deg, LIMIT_DEG)  # validates the width
+    if samples > MAX_PAIRS:  # each start is a pair: refuse before drawing them
+        raise ConfigError(expected("samples", f"at most {MAX_PAIRS:,} random starts", samples))
     starts = _starts(units, initial, rng, samples, LIMIT_DEG)
-    counted = _count_numpy(starts, past, angle_bin_deg)
-    if counted is None:
-        counted = _count_python(starts, past, angle_bin_deg)
-    states, shapes, nodes = counted
+    check_size(units, past, starts, initial)
+    states, shapes, nodes = _count_numpy(starts, past, angle_bin_deg)
     return {
         "units": units,
         "past": past,
@@ -346,23 +452,30 @@ def markov_check(
 
 
 def _table(title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: object) -> list[str]:
+    """One markdown table; cells beyond ``P = max(10, N + 1)`` are left empty ("")."""
     lines = [f"### {title}", "", "| N \\ P | " + " | ".join(str(p) for p in pasts) + " |"]
     lines.append("|---|" + "---|" * len(pasts))
     for n in units:
-        results = [markov_check(n, p, **kwargs) for p in pasts]  # type: ignore[arg-type]
-        cells = [f"{r['aliased_observations']}/{r['observations']}" for r in results]
+        results = [
+            markov_check(n, p, **kwargs) if p <= max(10, n + 1) else None  # type: ignore[arg-type]
+            for p in pasts
+        ]
+        cells = [
+            "" if r is None else f"{r['aliased_observations']}/{r['observations']}" for r in results
+        ]
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 
 
 def tables_markdown() -> str:
     """The aliasing tables in docs/markov_tables.md (``python -m training.markov``)."""
-    units, pasts = range(2, 10), range(11)
+    units, pasts = range(2, TABLE_MAX_UNITS + 1), range(TABLE_MAX_UNITS + 2)
     out = [
         "# Markov (aliasing) check tables",
         "",
         "Regenerate: `PYTHONPATH=. python -m training.markov > docs/markov_tables.md`",
         "",
+        f"N = 2..{TABLE_MAX_UNITS}, P = 0..max(10, N + 1).",
         "Cells: `aliased_observations/observations`.  An observation is (head-angle",
         "region, last min(t, P) actions); it is aliased when more than one full",
         "propagation state (angles + pending changes) can produce it.  0 = Markov.",
