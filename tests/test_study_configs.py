@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from snake_bullet.errors import ConfigError
 from training.config import CONFIG_DIR, TrainConfig, diff_configs, load_config
 from training.encoding import StateEncoder, bin_index
 from training.markov import enumerate_histories, markov_check
@@ -43,3 +44,70 @@ def test_exact_angle_is_markov_at_p_at_least_n_minus_1(units: int, past: int) ->
         aliased = sum(1 for g in groups.values() if len(g) > 1)
         assert (aliased == 0) == markov
         assert markov_check(units, p, angle_bin_deg=5)["aliased_observations"] == aliased
+
+
+# -- the body-scaled goal -------------------------------------------------------------
+def _body(units: int) -> TrainConfig:
+    return load_config(CONFIG_DIR / "body_goal.toml", **{"robot.units": units})
+
+
+def test_body_goal_is_the_paper_task_at_nine_units() -> None:
+    body, paper = _body(9), TrainConfig()
+    assert (body.task.goal, body.task.max_steps) == (paper.task.goal, paper.task.max_steps)
+    assert diff_configs(body, paper) == [
+        "task.goal_scaling",
+        "task.reference_goal",
+        "task.reference_max_steps",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("units", "goal", "cap"),
+    [
+        *[(7, (-2.4, 2.4), 320), (9, (-3.0, 3.0), 400), (11, (-3.6, 3.6), 480)],
+        *[(13, (-4.2, 4.2), 560), (15, (-4.8, 4.8), 640), (4, (-1.5, 1.5), 200)],
+    ],
+)
+def test_body_goal_keeps_bearing_and_body_lengths(units: int, goal: tuple, cap: int) -> None:
+    """(N + 1)/10 times the paper's offset and cap; the radius stays 0.5 m."""
+    config = _body(units)
+    assert config.task.goal == goal
+    assert config.task.max_steps == cap
+    assert config.task.goal_radius == 0.5
+
+
+def test_body_goal_rescales_from_the_reference_not_from_the_last_body(tmp_path) -> None:
+    """Mutation: scaling the current goal on a units change would give (-3.36, 3.36) here."""
+    at13 = _body(13)
+    path = tmp_path / "run.toml"
+    path.write_text(at13.to_toml(), encoding="utf-8")
+    again = load_config(path)
+    assert again == at13
+    assert again.replace(**{"robot.units": 7}) == _body(7)
+    assert again.replace(**{"robot.units": 7}).task.goal == (-2.4, 2.4)
+
+
+def test_body_goal_refuses_direct_goal_overrides_and_freezes_on_request() -> None:
+    config = _body(11)
+    with pytest.raises(ConfigError, match=r"derived under task\.goal_scaling"):
+        config.replace(**{"task.goal": (1.0, 1.0)})
+    frozen = config.fixed_task()
+    assert frozen.task.goal_scaling == "fixed"
+    assert (frozen.task.goal, frozen.task.max_steps) == ((-3.6, 3.6), 480)
+    assert frozen.replace(**{"robot.units": 7}).task.goal == (-3.6, 3.6)  # fixed from now on
+    moved = config.replace(**{"task.reference_goal": (-1.5, 1.5)})
+    assert moved.task.goal == (-1.8, 1.8)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"task.goal_scaling": "meters"}, "task.goal_scaling"),
+        ({"task.reference_goal": (1.0, 2.0)}, "unset unless"),
+        ({"task.goal_scaling": "body", "task.reference_goal": (1.0,)}, "reference_goal"),
+        ({"task.goal_scaling": "body", "task.reference_units": 0}, "reference_units"),
+    ],
+)
+def test_goal_scaling_validation(overrides: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        load_config(None, **overrides)

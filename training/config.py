@@ -6,6 +6,7 @@ dataclass defaults are the same values, so ``TrainConfig()`` *is* the paper run.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -26,6 +27,8 @@ from snake_bullet.physics import PhysicsConfig
 from snake_bullet.unit import UnitSpec
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+#: How the goal and the step cap follow the body length (``task.goal_scaling``).
+GOAL_SCALINGS = ("fixed", "body")
 
 
 def _finite(name: str, value: object) -> float:
@@ -104,8 +107,36 @@ class TaskConfig:
     penalty_joint: float = -50.0
     #: Per-trial step cap (not in the paper); a capped trial is a failure without reward.
     max_steps: int = 400
+    #: ``"fixed"``: ``goal`` and ``max_steps`` as given, at every N (the paper's task).
+    #: ``"body"``: they are those of ``reference_units`` and scale with the body length
+    #: ``(N + 1)`` links -- same bearing, radius unchanged (docs/results.md, "A task
+    #: family fair across N"); ``goal`` and ``max_steps`` are then derived from
+    #: ``reference_goal`` / ``reference_max_steps``, which the first load fills in.
+    goal_scaling: str = "fixed"
+    reference_units: int = 9
+    reference_goal: tuple[float, ...] = ()
+    reference_max_steps: int = 0
 
     def __post_init__(self) -> None:
+        if self.goal_scaling not in GOAL_SCALINGS:
+            raise ConfigError(
+                expected("task.goal_scaling", f"one of {GOAL_SCALINGS}", self.goal_scaling)
+            )
+        _int("task.reference_units", self.reference_units, 1)
+        _sequence("task.reference_goal", self.reference_goal)
+        _int("task.reference_max_steps", self.reference_max_steps, 0)
+        if self.goal_scaling == "fixed" and (self.reference_goal or self.reference_max_steps):
+            raise ConfigError(
+                expected(
+                    "task.reference_goal / reference_max_steps",
+                    "unset unless task.goal_scaling = 'body'",
+                    (self.reference_goal, self.reference_max_steps),
+                )
+            )
+        if self.reference_goal and len(self.reference_goal) != 2:
+            raise ConfigError(expected("task.reference_goal", "(x, y)", self.reference_goal))
+        for i, v in enumerate(self.reference_goal):
+            _finite(f"task.reference_goal[{i}]", v)
         for name in ("start", "goal", "actions_deg", "initial_shape"):
             _sequence(f"task.{name}", getattr(self, name))
         if len(self.start) != 3:
@@ -159,6 +190,29 @@ class TaskConfig:
                 expected("task.initial_shape", f"{units} angles", len(self.initial_shape))
             )
         return tuple(self.initial_shape)
+
+
+def body_scale(units: int, reference_units: int) -> float:
+    """Body length at ``units`` over that at ``reference_units``: ``(N + 1)`` links each."""
+    return (units + 1) / (reference_units + 1)
+
+
+def _scaled_task(task: TaskConfig, units: int) -> TaskConfig:
+    """The body-scaled goal and cap at ``units``: the reference goal's offset from the
+    start times :func:`body_scale` (same bearing), the cap rounded up; radius unchanged."""
+    reference_goal = task.reference_goal or task.goal
+    reference_steps = task.reference_max_steps or task.max_steps
+    scale = body_scale(units, task.reference_units)
+    x, y, _ = task.start
+    gx, gy = reference_goal
+    goal = (round(x + (gx - x) * scale, 9), round(y + (gy - y) * scale, 9))
+    return dataclasses.replace(
+        task,
+        goal=goal,
+        max_steps=math.ceil(round(reference_steps * scale, 9)),
+        reference_goal=tuple(reference_goal),
+        reference_max_steps=reference_steps,
+    )
 
 
 def _uniform(lo: float, hi: float, step: float) -> tuple[float, ...]:
@@ -252,6 +306,8 @@ class TrainConfig:
         self.task.shape(self.robot.units)  # validates the initial shape length
         self._check_joint_limit()
         self._check_state_index()
+        if self.task.goal_scaling == "body":
+            object.__setattr__(self, "task", _scaled_task(self.task, self.robot.units))
         self._check_goal()
 
     def _check_joint_limit(self) -> None:
@@ -326,8 +382,32 @@ class TrainConfig:
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
     def replace(self, **dotted: Any) -> TrainConfig:
-        """Copy with dotted overrides, e.g. ``replace(**{"robot.units": 5})``."""
+        """Copy with dotted overrides, e.g. ``replace(**{"robot.units": 5})``.
+
+        Under ``task.goal_scaling = "body"`` the goal and step cap are derived, so
+        overriding ``task.goal`` or ``task.max_steps`` is refused: set
+        ``task.reference_goal`` / ``task.reference_max_steps``, or call
+        :meth:`fixed_task` first to freeze them at this N.
+        """
+        if self.task.goal_scaling == "body":
+            derived = sorted(
+                k for k in ("task.goal", "task.max_steps") if dotted.get(k) is not None
+            )
+            if derived and dotted.get("task.goal_scaling", "body") == "body":
+                raise ConfigError(
+                    f"{', '.join(derived)}: derived under task.goal_scaling = 'body'; set "
+                    "task.reference_goal / task.reference_max_steps instead"
+                )
         return with_overrides(self, dotted)
+
+    def fixed_task(self) -> TrainConfig:
+        """The same run with this N's goal and step cap written out (``goal_scaling="fixed"``)."""
+        if self.task.goal_scaling == "fixed":
+            return self
+        task = dataclasses.replace(
+            self.task, goal_scaling="fixed", reference_goal=(), reference_max_steps=0
+        )
+        return dataclasses.replace(self, task=task)
 
 
 def load_config(path: str | os.PathLike[str] | None = None, **overrides: Any) -> TrainConfig:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -103,6 +104,30 @@ def gait_rollout(
 GAIT_GRID = tuple(GaitParams(a, g, 10) for a in (10, 15, 20, 25) for g in (0.0, 0.1, 0.2, 0.4, 0.8))
 
 
+def pattern_speed(
+    graph: ShapeGraph, backend: Backend, pattern: Sequence[int], steps: int
+) -> dict[str, Any] | None:
+    """Repeat the action ``pattern`` from the straight start for ``steps`` steps, ignoring
+    the goal; the speed is the head displacement over the second half divided by its
+    steps.  ``None`` if the pattern breaks a joint limit."""
+    backend.begin_trial()
+    node, x, y, yaw, half = graph.root, 0.0, 0.0, 0.0, (0.0, 0.0)
+    for k in range(steps):
+        a = pattern[k % len(pattern)]
+        succ = graph.successors(node)[a]
+        if succ < 0:
+            return None
+        x, y, yaw = compose((x, y, yaw), backend.transition(node, a))
+        node = succ
+        if k == steps // 2 - 1:
+            half = (x, y)
+    return {
+        "pattern": "".join("-+"[a] for a in pattern),
+        "speed_m_per_step": math.hypot(x - half[0], y - half[1]) / (steps - steps // 2),
+        "turn_deg": math.degrees(yaw),
+    }
+
+
 def periodic_gait_speeds(
     config: TrainConfig,
     max_period: int = 12,
@@ -112,11 +137,10 @@ def periodic_gait_speeds(
 ) -> list[dict[str, Any]]:
     """The fastest zero-mean periodic head-action patterns (period <= ``max_period``).
 
-    Each pattern (a string of ``+``/``-`` with as many of each) is repeated from the
-    straight start for ``steps`` steps, propagated as usual and ignoring the goal;
-    the speed is the head displacement over the second half divided by its steps.
-    It bounds what any head-only policy can do at this N: a body that cannot
-    move fast enough under *every* such pattern cannot reach a distant goal.
+    Each pattern (a string of ``+``/``-`` with as many of each) runs through
+    :func:`pattern_speed`.  It bounds what any head-only policy can do at this N: a
+    body that cannot move fast enough under *every* such pattern cannot reach a
+    distant goal.
     """
     graph = make_graph(config)
     backend = backend_for(config, graph, cache_dir, name="cached")
@@ -129,25 +153,9 @@ def periodic_gait_speeds(
             for pattern in itertools.product((0, 1), repeat=length):
                 if 2 * sum(pattern) != length:
                     continue
-                node, x, y, yaw, half = graph.root, 0.0, 0.0, 0.0, (0.0, 0.0)
-                for k in range(steps):
-                    a = pattern[k % length]
-                    succ = graph.successors(node)[a]
-                    if succ < 0:
-                        break
-                    x, y, yaw = compose((x, y, yaw), backend.transition(node, a))
-                    node = succ
-                    if k == steps // 2 - 1:
-                        half = (x, y)
-                else:
-                    speed = math.hypot(x - half[0], y - half[1]) / (steps - steps // 2)
-                    results.append(
-                        {
-                            "pattern": "".join("-+"[a] for a in pattern),
-                            "speed_m_per_step": speed,
-                            "turn_deg": math.degrees(yaw),
-                        }
-                    )
+                result = pattern_speed(graph, backend, pattern, steps)
+                if result is not None:
+                    results.append(result)
     finally:
         backend.close()
     results.sort(key=lambda r: -r["speed_m_per_step"])

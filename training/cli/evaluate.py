@@ -1,29 +1,60 @@
-"""``snake-bullet evaluate``: roll out a saved policy, rewrite its figure and summary."""
+"""``snake-bullet evaluate``: roll out a saved policy, rewrite its figure and summary;
+with ``--units M`` or ``--stochastic``, roll it out on a body of M units (transfer)."""
 
 from __future__ import annotations
 
 import argparse
+import json
 from typing import Any
 
-from training.cli._types import writable_directory, writable_file
+from snake_bullet.errors import ConfigError
+from training.cli._types import (
+    nonnegative_int,
+    positive_float,
+    positive_int,
+    writable_directory,
+    writable_file,
+)
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("evaluate", help="roll out a trained run's greedy policy")
+    p = sub.add_parser(
+        "evaluate",
+        help="roll out a trained run's policy (greedy; or on another body, --units M)",
+        description=(
+            "Without --units/--stochastic: the greedy rollout of the run, rewriting its "
+            "locomotion figure and summary. With --units M and/or --stochastic: the run's "
+            "head policy on a body of M units (default: its own), greedy plus, with "
+            "--stochastic, --episodes Boltzmann trials; prints success and steps and "
+            "writes nothing into the run."
+        ),
+    )
     p.add_argument(
         "--run", required=True, type=writable_directory, help="run directory written by 'train'"
     )
     p.add_argument(
         "--greedy",
         action="store_true",
-        help="greedy (argmax-Q) rollout; the only mode, accepted for clarity",
+        help="greedy (argmax-Q) rollout; always done, accepted for clarity",
     )
+    p.add_argument("--units", type=positive_int, help="roll out on a body of M units (transfer)")
+    p.add_argument(
+        "--stochastic", action="store_true", help="also --episodes Boltzmann (eq. 12) trials"
+    )
+    p.add_argument(
+        "--episodes", type=positive_int, default=100, help="stochastic trials (default 100)"
+    )
+    p.add_argument("--temperature", type=positive_float, help="Boltzmann T (default: the run's)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="stochastic trials' seed")
+    p.add_argument("--json", action="store_true", help="transfer: print one JSON object")
     p.add_argument("--gif", type=writable_file, help="also write an animated GIF of the rollout")
     p.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.units is not None or args.stochastic:
+        return _transfer(args)
     from training.run import evaluate
 
     summary = evaluate(args.run, cache_dir=args.cache_dir, gif=args.gif)
@@ -34,4 +65,37 @@ def _run(args: argparse.Namespace) -> int:
     )
     if args.gif:
         print(f"wrote {args.gif}")
+    return 0
+
+
+def _transfer(args: argparse.Namespace) -> int:
+    from training.transfer import transfer
+
+    if args.gif:
+        raise ConfigError("--gif: only for the run's own greedy rollout (without --units)")
+    result = transfer(
+        args.run,
+        args.units,
+        episodes=args.episodes,
+        stochastic=args.stochastic,
+        temperature=args.temperature,
+        seed=args.seed,
+        cache_dir=args.cache_dir,
+    )
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    head = (
+        f"policy trained at N={result['trained_units']} (p={result['past']}) on N={result['units']}"
+    )
+    greedy = result["greedy"]
+    print(f"{head}: greedy {greedy['outcome']} in {greedy['steps']} steps")
+    if "stochastic" in result:
+        s = result["stochastic"]
+        steps = "–" if s["steps_mean_success"] is None else f"{s['steps_mean_success']:.1f}"
+        print(
+            f"{head}: stochastic (T={s['temperature']:g}, seed {s['seed']}) "
+            f"{s['success_rate']:.1%} of {s['episodes']} episodes reach the goal, "
+            f"mean steps of those {steps}"
+        )
     return 0

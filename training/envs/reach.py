@@ -168,7 +168,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         backend_impl = backend_for(cfg, self.graph, cache_dir)
         try:
             # The task never times out by itself: truncation is the wrapper's, or ours.
-            uncapped = cfg.replace(**{"task.max_steps": _NO_CAP})
+            uncapped = cfg.fixed_task().replace(**{"task.max_steps": _NO_CAP})
             self.task = ReachTask(uncapped, backend_impl, self.graph, self.encoder)
         except BaseException:
             backend_impl.close()
