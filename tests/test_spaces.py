@@ -126,3 +126,25 @@ def test_cli_missing_config(main, capsys: pytest.CaptureFixture[str], tmp_path: 
     pytest.importorskip("training.config")
     assert main(["spaces", "--config", str(tmp_path / "nope.toml")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("units", "message"),
+    [("1..10000000000", "at most 10,000 values"), ("5,2000", "at most 1000, got 2000")],
+)
+def test_cli_absurd_ranges_refused_at_once(
+    main, capsys: pytest.CaptureFixture[str], units: str, message: str
+) -> None:
+    """``1..10000000000`` used to build a ten-billion-element list before anything else."""
+    try:
+        code = main(["spaces", "--units", units])
+    except SystemExit as exc:  # argparse's own usage error
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+
+
+def test_largest_tabulated_body_is_exact() -> None:
+    row = space_sizes(1000, 60, 6, 2)
+    assert row["S_os"] == 60 * 6**1000 and row["S_ps"] == 60 * 6 * 2**999

@@ -122,7 +122,14 @@ def test_results_csv_columns_and_values(tiny) -> None:
         assert row["cache_misses"] == 0  # the pre-fill covered every reachable primitive
         assert row["states_visited"] >= 1 and row["wall_s"] > 0
     record = json.loads((out / "cells" / "N2-p0-s0-t30.json").read_text())
-    assert record["cell"] == {"units": 2, "past": 0, "seed": 0, "trials": 30}
+    assert record["cell"] == {
+        "units": 2,
+        "past": 0,
+        "seed": 0,
+        "trials": 30,
+        "encoding": "",
+        "goal": "",
+    }
     assert sum(record["outcome_counts"].values()) == 30
 
 

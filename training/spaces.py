@@ -24,6 +24,10 @@ Q_VALUE_BYTES = 8
 _UNITS = ("KiB", "MiB", "GiB", "TiB", "PiB", "EiB", "ZiB", "YiB")
 
 
+#: Largest N tabulated: S_os already has about 780 digits there.
+MAX_UNITS = 1000
+
+
 def _count(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise ConfigError(expected(name, "an integer >= 1", value))
@@ -38,6 +42,14 @@ def space_sizes(
     ``*_q_bytes`` is the size of a dense float64 Q-table, states × actions × 8.
     """
     n = _count("units", units)
+    if n > MAX_UNITS:
+        raise ConfigError(
+            expected(
+                "units",
+                f"at most {MAX_UNITS} (a {MAX_UNITS}-unit S_os has about 780 digits)",
+                units,
+            )
+        )
     nrp = _count("position regions", n_position_regions)
     nrs = _count("angle regions", n_angle_regions)
     nra = _count("actions per joint", n_actions)
@@ -63,6 +75,9 @@ def space_table(
     """:func:`space_sizes` for each body length in ``units``, in the given order."""
     if not units:
         raise ConfigError(expected("units", "at least one body length", list(units)))
+    too_big = [n for n in units if isinstance(n, int) and n > MAX_UNITS]
+    if too_big:  # before computing any row
+        raise ConfigError(expected("units", f"at most {MAX_UNITS}", max(too_big)))
     return [space_sizes(n, n_position_regions, n_angle_regions, n_actions) for n in units]
 
 

@@ -36,6 +36,7 @@ from snake_bullet.fill_ray import import_ray
 from snake_bullet.io import atomic_write_text, check_writable_dir
 from training.config import TrainConfig, diff_configs
 from training.sweep_cells import (
+    ALIASING_EPISODES,
     CELL_KEYS,
     Cell,
     base_config,
@@ -45,7 +46,8 @@ from training.sweep_cells import (
     run_cell,
     run_cell_caught,
 )
-from training.sweep_results import COLUMNS, results_csv
+from training.sweep_cost import check_grid
+from training.sweep_results import BASE_COLUMNS, results_csv
 
 FORMAT = "snake-bullet-sweep"
 VERSION = 1
@@ -73,6 +75,7 @@ class Sweep:
         address: str | None = None,
         progress: bool = True,
         notify: Callable[[str], None] = _stderr,
+        aliasing_episodes: int = ALIASING_EPISODES,
     ) -> None:
         if executor not in EXECUTORS:
             raise ConfigError(expected("executor", f"one of {EXECUTORS}", executor))
@@ -80,8 +83,15 @@ class Sweep:
             raise ConfigError(expected("jobs", "an integer >= 1", jobs))
         if not cells:
             raise ConfigError(expected("sweep cells", "at least one", list(cells)))
-        for cell in cells:
-            cell.config(config)  # validates every cell before anything runs
+        if (
+            isinstance(aliasing_episodes, bool)
+            or not isinstance(aliasing_episodes, int)
+            or aliasing_episodes < 1
+        ):
+            raise ConfigError(expected("aliasing episodes", "an integer >= 1", aliasing_episodes))
+        # Validates every cell and refuses a grid that cannot run, before anything runs.
+        self.estimate = check_grid(config, cells, jobs or os.cpu_count() or 1)
+        self.aliasing_episodes = aliasing_episodes
         from training.run import check_train_feasible
 
         for units in sorted({c.units for c in cells}):
@@ -152,7 +162,8 @@ class Sweep:
                 if record.get("format") != FORMAT or record.get("base_digest") != self.digest:
                     raise ValueError("not a cell of this sweep")
                 cell = Cell(**record["cell"])
-                if path.name != f"{cell.name}.json" or not all(c in record["row"] for c in COLUMNS):
+                row = record["row"]
+                if path.name != f"{cell.name}.json" or not all(c in row for c in BASE_COLUMNS):
                     raise ValueError("inconsistent cell record")
             except (ValueError, KeyError, TypeError) as exc:
                 self.notify(f"sweep: ignoring {path} ({exc}); the cell will run again")
@@ -229,13 +240,15 @@ class Sweep:
     def _run_local(self, todo: list[Cell], done: Callable[..., None]) -> None:
         if self.jobs == 1:
             for cell in todo:
-                _, record, error = run_cell_caught((self.base, cell, self.cache_dir))
+                _, record, error = run_cell_caught(
+                    (self.base, cell, self.cache_dir, self.aliasing_episodes)
+                )
                 done(record, cell, error)
             return
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")
-        tasks = [(self.base, cell, self.cache_dir) for cell in todo]
+        tasks = [(self.base, cell, self.cache_dir, self.aliasing_episodes) for cell in todo]
         # Leaving the block terminates the workers at once, so an interrupted sweep
         # stops now instead of finishing (and then discarding) the running cells.
         with context.Pool(min(self.jobs, len(todo)), initializer=quiet_worker) as pool:
@@ -257,7 +270,12 @@ class Sweep:
                 payload = self._cache_bytes(units)
                 shipped[units] = ray.put(payload) if payload is not None else None
             task = ray.remote(num_cpus=1)(run_cell)
-            refs = {task.remote(self.base, c, self.cache_dir, shipped[c.units]): c for c in todo}
+            refs = {
+                task.remote(
+                    self.base, c, self.cache_dir, shipped[c.units], self.aliasing_episodes
+                ): c
+                for c in todo
+            }
             waiting = list(refs)
             while waiting:
                 ready, waiting = ray.wait(waiting, num_returns=1)

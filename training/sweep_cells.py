@@ -1,4 +1,5 @@
-"""One cell of a sweep: an ``(N, p, seed, trials)`` training run, its config and its record.
+"""One cell of a sweep: an ``(N, p, seed, trials[, encoding, goal])`` training run, its
+config and its record.
 
 A cell's config is the sweep's base config (every key but the four
 :data:`CELL_KEYS`) with the cell's values; :func:`run_cell` trains it and returns
@@ -12,19 +13,23 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.io import atomic_write_bytes
+from training.axes import apply_axes, check_axis
 from training.config import TrainConfig
 from training.metrics import history_metrics, outcome_counts, success_curve
+from training.sweep_cost import check_cell_count
 from training.task import OUTCOMES, SUCCESS
 
 #: Per-cell keys; everything else in the config is shared by the whole sweep.
 CELL_KEYS = ("robot.units", "encoding.past", "learning.seed", "learning.trials")
+#: Boltzmann episodes of the final table that measure the visited aliasing, per cell.
+ALIASING_EPISODES = 20
 
 
 @dataclass(frozen=True, order=True)
@@ -35,31 +40,72 @@ class Cell:
     past: int
     seed: int
     trials: int
+    #: Head-angle encoding and goal family (:mod:`training.axes`); "" = the base's own.
+    encoding: str = ""
+    goal: str = ""
 
     @property
     def name(self) -> str:
-        return f"N{self.units}-p{self.past}-s{self.seed}-t{self.trials}"
+        axes = "".join(f"-{v}" for v in (self.encoding, self.goal) if v)
+        return f"N{self.units}-p{self.past}-s{self.seed}-t{self.trials}{axes}"
 
     def overrides(self) -> dict[str, int]:
         return dict(zip(CELL_KEYS, (self.units, self.past, self.seed, self.trials), strict=True))
 
     def config(self, base: TrainConfig) -> TrainConfig:
-        return base.replace(**self.overrides())
+        return apply_axes(base, self.encoding, self.goal).replace(**self.overrides())
+
+
+def study_pasts(units: int) -> list[int]:
+    """The study's p grid (``--past study``): 0..N+1 for N <= 11; above, 0, N//2 and
+    N-4..N+1, dense around the predicted threshold p = N-1 where each p doubles the table."""
+    if units <= 11:
+        return list(range(units + 2))
+    return sorted({0, units // 2, *range(units - 4, units + 2)})
 
 
 def plan_cells(
-    units: Iterable[int], pasts: Iterable[int], seeds: Iterable[int], trials: int
+    units: Iterable[int],
+    pasts: Iterable[int] | Callable[[int], Iterable[int]],
+    seeds: Iterable[int],
+    trials: int,
+    encodings: Sequence[str] = ("",),
+    goals: Sequence[str] = ("",),
 ) -> list[Cell]:
-    """Every (N, p, seed) combination, deduplicated and sorted; validates the axes."""
-    units, pasts, seeds = sorted(set(units)), sorted(set(pasts)), sorted(set(seeds))
-    for name, values, minimum in (("units", units, 1), ("past", pasts, 0), ("seeds", seeds, 0)):
+    """Every (N, p, seed, encoding, goal) combination, deduplicated and sorted; validates
+    the axes.  ``pasts`` is a list, or a function of N (e.g. :func:`study_pasts`).  The grid
+    size is checked before anything is built (``--seeds 10**9`` is refused at once)."""
+    units, seeds = list(units), seeds if isinstance(seeds, range) else list(seeds)
+    if callable(pasts):
+        per_n = pasts
+        width = max((len(list(per_n(n))) for n in units if isinstance(n, int)), default=0)
+    else:
+        fixed = list(pasts)
+        per_n, width = (lambda n: fixed), len(fixed)
+    check_cell_count(len(units), width, len(seeds), len(encodings), len(goals))
+    encodings = check_axis("encoding", tuple(dict.fromkeys(encodings)))
+    goals = check_axis("goal", tuple(dict.fromkeys(goals)))
+    units, seeds = sorted(set(units)), sorted(set(seeds))
+    p_sets = {n: sorted(set(per_n(n))) for n in units}
+    for name, values, minimum in (
+        ("units", units, 1),
+        ("past", [p for ps in p_sets.values() for p in ps] if units else [], 0),
+        ("seeds", seeds, 0),
+    ):
         if not values:
             raise ConfigError(expected(f"sweep {name}", "at least one value", values))
         if any(isinstance(v, bool) or not isinstance(v, int) or v < minimum for v in values):
             raise ConfigError(expected(f"sweep {name}", f"integers >= {minimum}", values))
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ConfigError(expected("sweep trials", "an integer >= 1", trials))
-    return [Cell(n, p, s, trials) for n in units for p in pasts for s in seeds]
+    return sorted(
+        Cell(n, p, s, trials, e, g)
+        for n in units
+        for p in p_sets[n]
+        for s in seeds
+        for e in encodings
+        for g in goals
+    )
 
 
 def base_mapping(config: TrainConfig) -> dict[str, Any]:
@@ -100,12 +146,16 @@ def run_cell(
     cell: Cell,
     cache_dir: str | None = None,
     primitives: bytes | None = None,
+    aliasing_episodes: int = ALIASING_EPISODES,
 ) -> dict[str, Any]:
     """Train one cell and return its record (``row`` for results.csv plus details).
 
     ``base`` is :func:`base_mapping` of the sweep config (a plain mapping, so the
-    call pickles cheaply to worker processes and Ray tasks).
+    call pickles cheaply to worker processes and Ray tasks).  After training, the final
+    table's visited aliasing is measured over ``aliasing_episodes`` Boltzmann trials
+    (:mod:`training.aliasing`).
     """
+    from training.aliasing import visited_aliasing
     from training.trainer import Trainer
 
     start = time.perf_counter()
@@ -118,6 +168,14 @@ def run_cell(
         history = trainer.history
         states_visited = trainer.qtable.visited_states()
         n_states = trainer.qtable.n_states
+        aliasing = visited_aliasing(
+            config,
+            trainer.qtable,
+            aliasing_episodes,
+            seed=cell.seed,
+            backend=trainer.backend,
+            graph=trainer.graph,
+        )
         misses = trainer.backend.primitives_simulated
     wall = time.perf_counter() - start
     row: dict[str, Any] = {
@@ -132,6 +190,12 @@ def run_cell(
         "n_states": n_states,
         "cache_misses": misses,
         "wall_s": round(wall, 3),
+        "encoding": cell.encoding,
+        "goal": cell.goal,
+        "greedy_success": int(greedy["outcome"] == OUTCOMES[SUCCESS]),
+        "visited_observations": aliasing["visited_observations"],
+        "aliased_visited": aliasing["aliased_visited"],
+        "aliasing_rate": aliasing["aliasing_rate"],
     }
     return {
         "cell": asdict(cell),
@@ -159,11 +223,11 @@ def quiet_worker() -> None:
 
 
 def run_cell_caught(
-    task: tuple[dict[str, Any], Cell, str | None],
+    task: tuple[dict[str, Any], Cell, str | None, int],
 ) -> tuple[Cell, dict[str, Any] | None, Exception | None]:
     """:func:`run_cell` for a pool worker: an error comes back instead of ending the sweep."""
-    base, cell, cache_dir = task
+    base, cell, cache_dir, episodes = task
     try:
-        return cell, run_cell(base, cell, cache_dir), None
+        return cell, run_cell(base, cell, cache_dir, aliasing_episodes=episodes), None
     except Exception as exc:
         return cell, None, exc

@@ -1,12 +1,12 @@
 """A sweep's results: ``results.csv`` (one row per finished cell), read back, and the
-per-(N, p) summary table over seeds that docs/sweeps.md shows."""
+per-(N, p, encoding, goal) summary table over seeds, with 95% intervals."""
 
 from __future__ import annotations
 
 import csv
 import io
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +15,8 @@ import numpy as np
 from snake_bullet.errors import CorruptFileError, RunDirError, expected
 
 #: The columns of ``results.csv``: the keys of every cell record's ``row``.
-COLUMNS = (
+#: Columns every results.csv has (sweeps from before the study axes have only these).
+BASE_COLUMNS = (
     "units",
     "past",
     "seed",
@@ -32,6 +33,17 @@ COLUMNS = (
     "cache_misses",
     "wall_s",
 )
+#: The study's columns: its two axes ("" = the base config's own) and the measures
+#: added with them (greedy success 0/1; aliasing of the visited observations).
+STUDY_COLUMNS = (
+    "encoding",
+    "goal",
+    "greedy_success",
+    "visited_observations",
+    "aliased_visited",
+    "aliasing_rate",
+)
+COLUMNS = BASE_COLUMNS + STUDY_COLUMNS
 
 
 def _csv_value(value: Any) -> str:
@@ -42,13 +54,24 @@ def _csv_value(value: Any) -> str:
     return str(value)
 
 
+def _row_key(row: dict[str, Any]) -> tuple[Any, ...]:
+    return (
+        row["units"],
+        row["past"],
+        row.get("encoding") or "",
+        row.get("goal") or "",
+        row["seed"],
+        row["trials"],
+    )
+
+
 def results_csv(rows: Iterable[dict[str, Any]]) -> str:
-    """``results.csv`` text: one row per cell, sorted by (units, past, seed, trials)."""
+    """``results.csv`` text: one row per cell, sorted by (units, past, encoding, goal, seed,
+    trials); a study column a record lacks (a sweep from before the axes) is empty."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(COLUMNS)
-    key = lambda r: (r["units"], r["past"], r["seed"], r["trials"])  # noqa: E731
-    for row in sorted(rows, key=key):
+    for row in sorted(rows, key=_row_key):
         writer.writerow([_csv_value(row.get(c)) for c in COLUMNS])
     return buffer.getvalue()
 
@@ -65,35 +88,65 @@ def _parse(value: str) -> Any:
 
 
 def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Rows of a ``results.csv`` with numbers parsed (empty → ``None``)."""
+    """Rows of a ``results.csv`` with numbers parsed (empty → ``None``; the axes → "")."""
     source = Path(path)
     if not source.is_file():
         raise RunDirError(f"{source}: no results.csv (run the sweep first)")
     with source.open(newline="", encoding="utf-8") as handle:
         reader = csv.DictReader(handle)
-        missing = [c for c in COLUMNS if c not in (reader.fieldnames or ())]
+        missing = [c for c in BASE_COLUMNS if c not in (reader.fieldnames or ())]
         if missing:
             raise CorruptFileError(expected(f"{source} columns", ", ".join(COLUMNS), missing))
-        return [{k: _parse(v) for k, v in row.items()} for row in reader]
+        rows = [{k: _parse(v) for k, v in row.items()} for row in reader]
+    for row in rows:
+        for column in STUDY_COLUMNS:
+            row.setdefault(column, None)
+        row["encoding"], row["goal"] = row["encoding"] or "", row["goal"] or ""
+    return rows
+
+
+#: Two-sided 95% Student t quantiles, by degrees of freedom (1..30); 1.96 beyond.
+_T975 = (
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+    2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+    2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+)  # fmt: skip
+
+
+def mean_interval(values: Sequence[float]) -> tuple[float, float | None]:
+    """Mean and the half-width of its two-sided 95% t interval over seeds (None for one)."""
+    data = np.asarray(values, dtype=np.float64)
+    mean = float(data.mean())
+    if len(data) < 2:
+        return mean, None
+    t = _T975[len(data) - 2] if len(data) - 1 <= len(_T975) else 1.96
+    return mean, float(t * data.std(ddof=1) / np.sqrt(len(data)))
 
 
 def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One line per (N, p): seed count, success mean/min/max, trial-to-90 and greedy steps."""
-    groups: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    """One line per (N, p, encoding, goal): seeds, success mean with its 95% interval
+    over seeds and [min, max], trial-to-90, greedy success and steps, visited aliasing."""
+    groups: dict[tuple[int, int, str, str], list[dict[str, Any]]] = {}
     for row in rows:
-        groups.setdefault((row["units"], row["past"]), []).append(row)
+        key = (row["units"], row["past"], row.get("encoding") or "", row.get("goal") or "")
+        groups.setdefault(key, []).append(row)
     out = []
-    for (units, past), cells in sorted(groups.items()):
+    for (units, past, encoding, goal), cells in sorted(groups.items()):
         rates = [c["success_rate_last10"] for c in cells]
+        mean, half = mean_interval(rates)
         t90 = [c["trial_to_90"] for c in cells if c["trial_to_90"] is not None]
         greedy = [c["greedy_steps"] for c in cells if isinstance(c["greedy_steps"], int)]
+        aliasing = [c["aliasing_rate"] for c in cells if c.get("aliasing_rate") is not None]
         out.append(
             {
                 "units": units,
                 "past": past,
+                "encoding": encoding,
+                "goal": goal,
                 "seeds": len(cells),
                 "trials": sorted({c["trials"] for c in cells}),
-                "success_mean": float(np.mean(rates)),
+                "success_mean": mean,
+                "success_ci95": half,
                 "success_min": float(np.min(rates)),
                 "success_max": float(np.max(rates)),
                 "reached_90": len(t90),
@@ -101,6 +154,7 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
                 "greedy_success": len(greedy),
                 "greedy_steps_mean": float(np.mean(greedy)) if greedy else None,
                 "greedy_steps_min": min(greedy) if greedy else None,
+                "aliasing_rate_mean": float(np.mean(aliasing)) if aliasing else None,
                 "wall_s_mean": float(np.mean([c["wall_s"] for c in cells])),
             }
         )
@@ -108,13 +162,17 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def summary_markdown(rows: Iterable[dict[str, Any]]) -> str:
-    """The :func:`summarize` table as markdown (the ``p = N-1`` rows are marked ``*``)."""
+    """The :func:`summarize` table as markdown (the ``p = N-1`` rows are marked ``*``);
+    encoding and goal columns appear when the sweep has those axes."""
+    summary = summarize(rows)
+    axes = any(s["encoding"] or s["goal"] for s in summary)
+    head = "| N | p | " + ("encoding | goal | " if axes else "")
     lines = [
-        "| N | p | seeds | success last 10% mean [min, max] | reached 90% | trial to 90% "
-        "(mean) | greedy reaches goal | greedy steps mean (min) |",
-        "|---|---|---|---|---|---|---|---|",
+        head + "seeds | success last 10% mean ± 95% CI [min, max] | reached 90% | trial to "
+        "90% (mean) | greedy reaches goal | greedy steps mean (min) | aliased visited |",
+        "|---|---|" + ("---|---|" if axes else "") + "---|---|---|---|---|---|---|",
     ]
-    for s in summarize(rows):
+    for s in summary:
         mark = "*" if s["past"] == s["units"] - 1 else ""
         t90 = "–" if s["trial_to_90_mean"] is None else f"{s['trial_to_90_mean']:.0f}"
         steps = (
@@ -122,9 +180,13 @@ def summary_markdown(rows: Iterable[dict[str, Any]]) -> str:
             if s["greedy_steps_mean"] is None
             else f"{s['greedy_steps_mean']:.0f} ({s['greedy_steps_min']})"
         )
+        ci = "" if s["success_ci95"] is None else f" ± {s['success_ci95']:.1%}"
+        alias = "–" if s["aliasing_rate_mean"] is None else f"{s['aliasing_rate_mean']:.1%}"
+        cols = f"{s['encoding'] or '–'} | {s['goal'] or '–'} | " if axes else ""
         lines.append(
-            f"| {s['units']} | {s['past']}{mark} | {s['seeds']} | {s['success_mean']:.1%} "
-            f"[{s['success_min']:.1%}, {s['success_max']:.1%}] | {s['reached_90']}/{s['seeds']} "
-            f"| {t90} | {s['greedy_success']}/{s['seeds']} | {steps} |"
+            f"| {s['units']} | {s['past']}{mark} | {cols}{s['seeds']} | {s['success_mean']:.1%}"
+            f"{ci} [{s['success_min']:.1%}, {s['success_max']:.1%}] | "
+            f"{s['reached_90']}/{s['seeds']} | {t90} | {s['greedy_success']}/{s['seeds']} | "
+            f"{steps} | {alias} |"
         )
     return "\n".join(lines) + "\n"

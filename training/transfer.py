@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from snake_bullet.backends import make_backend
+from snake_bullet.backends import Backend, make_backend
 from snake_bullet.errors import ConfigError, RunDirError, expected
+from snake_bullet.propagation import ShapeGraph
 from training.config import TrainConfig
 from training.encoding import StateEncoder
 from training.policy import boltzmann_choice
@@ -62,19 +63,28 @@ def rollouts(
     episodes: int,
     choose: Callable[[list[float]], int],
     cache_dir: str | None = None,
+    backend: Backend | None = None,
+    graph: ShapeGraph | None = None,
+    on_state: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """``episodes`` trials of the policy ``choose(Q row) -> action`` on ``config``'s body."""
+    """``episodes`` trials of the policy ``choose(Q row) -> action`` on ``config``'s body.
+
+    ``backend`` and its ``graph`` may be passed in (kept open); ``on_state(state,
+    node)`` sees every observation the policy acts on, with the graph node behind it.
+    """
     encoder = check_applies(qtable, config)
-    graph = make_graph(config)
-    backend = make_backend(
-        config.backend,
-        config.robot.spec,
-        config.robot.units,
-        config.physics,
-        graph,
-        config.task.start_pose,
-        cache_dir,
-    )
+    owned = backend is None or graph is None
+    if backend is None or graph is None:
+        graph = make_graph(config)
+        backend = make_backend(
+            config.backend,
+            config.robot.spec,
+            config.robot.units,
+            config.physics,
+            graph,
+            config.task.start_pose,
+            cache_dir,
+        )
     outcomes: list[int] = []
     steps: list[int] = []
     try:
@@ -83,6 +93,8 @@ def rollouts(
             state = task.reset()
             outcome = TIMEOUT
             while True:
+                if on_state is not None:
+                    on_state(state, task.node)
                 result = task.step(choose(qtable.row(state)))
                 if result.outcome is not None:
                     outcome = result.outcome
@@ -90,9 +102,11 @@ def rollouts(
                 state = task.state()
             outcomes.append(outcome)
             steps.append(task.steps)
-        backend.save()
+        if owned:
+            backend.save()
     finally:
-        backend.close()
+        if owned:
+            backend.close()
     wins = [s for o, s in zip(outcomes, steps, strict=True) if o == SUCCESS]
     counts = np.bincount(np.asarray(outcomes, dtype=np.int64), minlength=len(OUTCOMES))
     return {

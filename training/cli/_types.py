@@ -100,6 +100,10 @@ def writable_file(text: str) -> str:
     return text
 
 
+#: Most values a range argument may expand to (``1..10000000000`` is refused, not built).
+MAX_RANGE_VALUES = 10_000
+
+
 def int_range(text: str) -> list[int]:
     """Parse ``3,5,7`` or ``0..10`` (inclusive) or a mix like ``1..3,9``."""
     values: list[int] = []
@@ -110,6 +114,11 @@ def int_range(text: str) -> list[int]:
                 lo, hi = (int(x) for x in part.split("..", 1))
                 if hi < lo:
                     raise ValueError
+                if len(values) + hi - lo + 1 > MAX_RANGE_VALUES:
+                    raise argparse.ArgumentTypeError(
+                        f"expected at most {MAX_RANGE_VALUES:,} values, got {text!r} "
+                        f"({hi - lo + 1:,} in {part!r})"
+                    )
                 values.extend(range(lo, hi + 1))
             else:
                 values.append(int(part))

@@ -26,7 +26,28 @@ def add_parser(subparsers: Any) -> None:
         "--units", type=int_range, default=[3, 5, 7, 9], help="N values, e.g. 3,5,7,9 or 3..9"
     )
     parser.add_argument(
-        "--past", type=int_range, default=list(range(11)), help="p values, e.g. 0..10"
+        "--past",
+        type=_past_values,
+        default=list(range(11)),
+        help="p values, e.g. 0..10, or 'study': 0..N+1 for N <= 11, else 0, N//2, N-4..N+1",
+    )
+    parser.add_argument(
+        "--encodings",
+        type=_names,
+        default=("",),
+        help="head-angle encodings as a grid axis: paper,exact (default: the config's own)",
+    )
+    parser.add_argument(
+        "--goals",
+        type=_names,
+        default=("",),
+        help="goal families as a grid axis: fixed,body (default: the config's own)",
+    )
+    parser.add_argument(
+        "--aliasing-episodes",
+        type=positive_int,
+        default=None,
+        help="Boltzmann episodes of each final table that measure the visited aliasing",
     )
     parser.add_argument(
         "--seeds", type=positive_int, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
@@ -59,11 +80,22 @@ def add_parser(subparsers: Any) -> None:
     parser.set_defaults(func=_run)
 
 
+def _past_values(text: str) -> list[int] | str:
+    return "study" if text.strip() == "study" else int_range(text)
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected names like 'paper,exact', got {text!r}")
+    return names
+
+
 def _run(args: argparse.Namespace) -> int:
     from snake_bullet.errors import ConfigError, expected
     from training.config import load_config
     from training.sweep import Sweep, import_ray
-    from training.sweep_cells import plan_cells
+    from training.sweep_cells import ALIASING_EPISODES, plan_cells, study_pasts
     from training.sweep_results import summary_markdown
 
     if args.executor == "ray":
@@ -78,7 +110,8 @@ def _run(args: argparse.Namespace) -> int:
         )
     config = load_config(args.config)
     trials = args.trials if args.trials is not None else config.learning.trials
-    cells = plan_cells(args.units, args.past, range(args.seeds), trials)
+    pasts = study_pasts if args.past == "study" else args.past
+    cells = plan_cells(args.units, pasts, range(args.seeds), trials, args.encodings, args.goals)
     sweep = Sweep(
         args.out,
         config,
@@ -87,6 +120,14 @@ def _run(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         executor=args.executor,
         address=args.address,
+        aliasing_episodes=args.aliasing_episodes or ALIASING_EPISODES,
+    )
+    est = sweep.estimate
+    print(
+        f"snake-bullet sweep: {est['cells']} cells, at most {est['max_agent_steps']:.3g} agent "
+        f"steps; a cold cache would simulate about {est['cold_fill_cpu_hours']:.2g} CPU-hours "
+        "of primitives",
+        file=sys.stderr,
     )
     start = time.perf_counter()
     skipped = len(cells) - len(sweep.pending())
