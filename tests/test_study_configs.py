@@ -57,23 +57,21 @@ def test_body_goal_is_the_paper_task_at_nine_units() -> None:
     assert diff_configs(body, paper) == [
         "task.goal_scaling",
         "task.reference_goal",
-        "task.reference_max_steps",
     ]
 
 
 @pytest.mark.parametrize(
-    ("units", "goal", "cap"),
+    ("units", "goal"),
     [
-        *[(7, (-2.4, 2.4), 320), (9, (-3.0, 3.0), 400), (11, (-3.6, 3.6), 480)],
-        *[(13, (-4.2, 4.2), 560), (15, (-4.8, 4.8), 640), (4, (-1.5, 1.5), 200)],
+        *[(7, (-2.4, 2.4)), (9, (-3.0, 3.0)), (11, (-3.6, 3.6))],
+        *[(13, (-4.2, 4.2)), (15, (-4.8, 4.8)), (4, (-1.5, 1.5))],
     ],
 )
-def test_body_goal_keeps_bearing_and_body_lengths(units: int, goal: tuple, cap: int) -> None:
-    """(N + 1)/10 times the paper's offset and cap; the radius stays 0.5 m."""
+def test_body_goal_keeps_bearing_and_body_lengths(units: int, goal: tuple) -> None:
+    """(N + 1)/10 times the paper's offset; the radius (0.5 m) and cap (400) stay."""
     config = _body(units)
     assert config.task.goal == goal
-    assert config.task.max_steps == cap
-    assert config.task.goal_radius == 0.5
+    assert (config.task.max_steps, config.task.goal_radius) == (400, 0.5)
 
 
 def test_body_goal_rescales_from_the_reference_not_from_the_last_body(tmp_path) -> None:
@@ -93,7 +91,8 @@ def test_body_goal_refuses_direct_goal_overrides_and_freezes_on_request() -> Non
         config.replace(**{"task.goal": (1.0, 1.0)})
     frozen = config.fixed_task()
     assert frozen.task.goal_scaling == "fixed"
-    assert (frozen.task.goal, frozen.task.max_steps) == ((-3.6, 3.6), 480)
+    assert frozen.task.goal == (-3.6, 3.6)
+    assert frozen.replace(**{"task.goal": (1.0, 1.0)}).task.goal == (1.0, 1.0)
     assert frozen.replace(**{"robot.units": 7}).task.goal == (-3.6, 3.6)  # fixed from now on
     moved = config.replace(**{"task.reference_goal": (-1.5, 1.5)})
     assert moved.task.goal == (-1.8, 1.8)

@@ -38,7 +38,7 @@ def test_axes_name_cells_and_set_their_configs() -> None:
     assert Cell(3, 2, 0, 10).name == "N3-p2-s0-t10"  # sweeps without the axes keep their names
     config = cell.config(load_config())
     assert config.encoding.angle_regions == 12
-    assert config.task.goal == (-1.2, 1.2) and config.task.max_steps == 160
+    assert config.task.goal == (-1.2, 1.2) and config.task.max_steps == 400
     paper = Cell(3, 2, 0, 10, "paper", "fixed").config(load_config(**{"task.goal_scaling": "body"}))
     assert paper.encoding.angle_regions == 6
     assert (paper.task.goal, paper.task.max_steps) == ((-3.0, 3.0), 400)

@@ -53,8 +53,6 @@ def apply_axes(config: TrainConfig, encoding: str = "", goal: str = "") -> Train
             overrides |= {
                 "task.goal_scaling": "fixed",
                 "task.goal": task.reference_goal,
-                "task.max_steps": task.reference_max_steps,
                 "task.reference_goal": (),
-                "task.reference_max_steps": 0,
             }
     return config.replace(**overrides) if overrides else config

@@ -107,15 +107,14 @@ class TaskConfig:
     penalty_joint: float = -50.0
     #: Per-trial step cap (not in the paper); a capped trial is a failure without reward.
     max_steps: int = 400
-    #: ``"fixed"``: ``goal`` and ``max_steps`` as given, at every N (the paper's task).
-    #: ``"body"``: they are those of ``reference_units`` and scale with the body length
-    #: ``(N + 1)`` links -- same bearing, radius unchanged (docs/results.md, "A task
-    #: family fair across N"); ``goal`` and ``max_steps`` are then derived from
-    #: ``reference_goal`` / ``reference_max_steps``, which the first load fills in.
+    #: ``"fixed"``: ``goal`` as given, at every N (the paper's task).  ``"body"``: the
+    #: goal of ``reference_units`` scaled with the body length, ``(N + 1)`` links: same
+    #: bearing, same distance in body lengths, radius and step cap unchanged
+    #: (docs/results.md, "A task family fair across N"); ``goal`` is then derived from
+    #: ``reference_goal``, which the first load fills in from ``goal``.
     goal_scaling: str = "fixed"
     reference_units: int = 9
     reference_goal: tuple[float, ...] = ()
-    reference_max_steps: int = 0
 
     def __post_init__(self) -> None:
         if self.goal_scaling not in GOAL_SCALINGS:
@@ -124,13 +123,12 @@ class TaskConfig:
             )
         _int("task.reference_units", self.reference_units, 1)
         _sequence("task.reference_goal", self.reference_goal)
-        _int("task.reference_max_steps", self.reference_max_steps, 0)
-        if self.goal_scaling == "fixed" and (self.reference_goal or self.reference_max_steps):
+        if self.goal_scaling == "fixed" and self.reference_goal:
             raise ConfigError(
                 expected(
-                    "task.reference_goal / reference_max_steps",
+                    "task.reference_goal",
                     "unset unless task.goal_scaling = 'body'",
-                    (self.reference_goal, self.reference_max_steps),
+                    self.reference_goal,
                 )
             )
         if self.reference_goal and len(self.reference_goal) != 2:
@@ -198,10 +196,9 @@ def body_scale(units: int, reference_units: int) -> float:
 
 
 def _scaled_task(task: TaskConfig, units: int) -> TaskConfig:
-    """The body-scaled goal and cap at ``units``: the reference goal's offset from the
-    start times :func:`body_scale` (same bearing), the cap rounded up; radius unchanged."""
+    """The body-scaled goal at ``units``: the reference goal's offset from the start times
+    :func:`body_scale` (same bearing, same body lengths); radius and cap unchanged."""
     reference_goal = task.reference_goal or task.goal
-    reference_steps = task.reference_max_steps or task.max_steps
     scale = body_scale(units, task.reference_units)
     x, y, _ = task.start
     gx, gy = reference_goal
@@ -209,9 +206,7 @@ def _scaled_task(task: TaskConfig, units: int) -> TaskConfig:
     return dataclasses.replace(
         task,
         goal=goal,
-        max_steps=math.ceil(round(reference_steps * scale, 9)),
         reference_goal=tuple(reference_goal),
-        reference_max_steps=reference_steps,
     )
 
 
@@ -384,29 +379,26 @@ class TrainConfig:
     def replace(self, **dotted: Any) -> TrainConfig:
         """Copy with dotted overrides, e.g. ``replace(**{"robot.units": 5})``.
 
-        Under ``task.goal_scaling = "body"`` the goal and step cap are derived, so
-        overriding ``task.goal`` or ``task.max_steps`` is refused: set
-        ``task.reference_goal`` / ``task.reference_max_steps``, or call
-        :meth:`fixed_task` first to freeze them at this N.
+        Under ``task.goal_scaling = "body"`` the goal is derived, so overriding
+        ``task.goal`` is refused: set ``task.reference_goal``, or call :meth:`fixed_task`
+        first to freeze it at this N.
         """
-        if self.task.goal_scaling == "body":
-            derived = sorted(
-                k for k in ("task.goal", "task.max_steps") if dotted.get(k) is not None
+        if (
+            self.task.goal_scaling == "body"
+            and dotted.get("task.goal") is not None
+            and dotted.get("task.goal_scaling", "body") == "body"
+        ):
+            raise ConfigError(
+                "task.goal: derived under task.goal_scaling = 'body'; set "
+                "task.reference_goal instead"
             )
-            if derived and dotted.get("task.goal_scaling", "body") == "body":
-                raise ConfigError(
-                    f"{', '.join(derived)}: derived under task.goal_scaling = 'body'; set "
-                    "task.reference_goal / task.reference_max_steps instead"
-                )
         return with_overrides(self, dotted)
 
     def fixed_task(self) -> TrainConfig:
-        """The same run with this N's goal and step cap written out (``goal_scaling="fixed"``)."""
+        """The same run with this N's goal written out (``goal_scaling="fixed"``)."""
         if self.task.goal_scaling == "fixed":
             return self
-        task = dataclasses.replace(
-            self.task, goal_scaling="fixed", reference_goal=(), reference_max_steps=0
-        )
+        task = dataclasses.replace(self.task, goal_scaling="fixed", reference_goal=())
         return dataclasses.replace(self, task=task)
 
 

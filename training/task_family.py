@@ -1,8 +1,8 @@
 """The task family across N: what a good gait can do at each body length.
 
 ``task.goal_scaling`` offers the paper's goal at every N (``fixed``) or a goal
-that keeps the paper's bearing and its distance in body lengths at N = 9, with
-the step cap scaled the same way (``body``; see :mod:`training.config`).  This
+that keeps the paper's bearing and its distance in body lengths at N = 9
+(``body``; see :mod:`training.config`).  This
 module measures the numbers that rule is justified by, with the full PyBullet
 backend on short rollouts (no primitive cache needed, so any N): the speed of
 centred triangle head waves of every amplitude from the straight start, and how
@@ -80,10 +80,9 @@ def family_rows(units: Sequence[int], steps: int = 80) -> list[dict[str, Any]]:
                 "speed_body_per_step": speed / ((n + 1) * link),
                 "speeds": {r["pattern"]: round(r["speed_m_per_step"], 4) for r in speeds},
                 "fixed_goal_steps": _distance(fixed) / speed if speed > 0 else math.inf,
-                "fixed_cap": fixed.task.max_steps,
+                "cap": fixed.task.max_steps,
                 "body_goal": body.task.goal,
                 "body_goal_steps": _distance(body) / speed if speed > 0 else math.inf,
-                "body_cap": body.task.max_steps,
                 "wall_s": round(time.perf_counter() - start, 1),
             }
         )
@@ -101,8 +100,8 @@ def family_markdown(rows: Sequence[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['units']} | {r['body_m']:.1f} | {r['amplitude_deg']}° | "
             f"{r['speed_m_per_step']:.4f} | {r['speed_body_per_step']:.4f} | "
-            f"{r['fixed_goal_steps']:.0f} / {r['fixed_cap']} | ({gx:g}, {gy:g}) | "
-            f"{r['body_goal_steps']:.0f} / {r['body_cap']} |"
+            f"{r['fixed_goal_steps']:.0f} / {r['cap']} | ({gx:g}, {gy:g}) | "
+            f"{r['body_goal_steps']:.0f} / {r['cap']} |"
         )
     return "\n".join(lines) + "\n"
 
