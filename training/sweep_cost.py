@@ -7,7 +7,8 @@ Checked before any cell, pre-fill or file (cheap checks before expensive work):
   without enumerating (:func:`training.markov.estimated_pairs` at ``P = N``: a
   ``(shape, target)`` pair is fixed by the last ``N + 1`` head positions); above
   :data:`MAX_PRIMITIVES` (about a CPU-day at ~0.1 s each) the cache cannot be filled;
-* **p**: the state index must fit int64, and the Q-table of one cell -- dense when it
+* **p**: the state index must fit int64 (``TrainConfig`` refuses it, for every cell
+  config built here), and the Q-table of one cell -- dense when it
   fits ``learning.qtable_budget_mb``, else sparse and bounded by one entry per agent
   step -- times the parallel jobs must fit this machine's memory;
 * **steps**: the worst case (every trial runs to its cap) is reported, and refused above
@@ -95,13 +96,7 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
     memory = _memory_bytes()
     worst_table = 0
     for config in configs:
-        encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
-        if encoder.n_states * len(config.task.actions_deg) >= 2**63:
-            raise ConfigError(
-                f"sweep p={config.encoding.past}: {encoder.n_states:.3g} states, an index "
-                "past int64; use smaller p"
-            )
-        table = qtable_bytes(config)
+        table = qtable_bytes(config)  # the int64 index itself is TrainConfig's check
         worst_table = max(worst_table, table)
         if memory is not None and table * min(jobs, len(cells)) > memory:
             raise ConfigError(
