@@ -110,7 +110,7 @@ class TaskConfig:
     #: ``"fixed"``: ``goal`` as given, at every N (the paper's task).  ``"body"``: the
     #: goal of ``reference_units`` scaled with the body length, ``(N + 1)`` links: same
     #: bearing, same distance in body lengths, radius and step cap unchanged
-    #: (docs/results.md, "A task family fair across N"); ``goal`` is then derived from
+    #: (docs/results.md#a-task-family-fair-across-n); ``goal`` is then derived from
     #: ``reference_goal``, which the first load fills in from ``goal``.
     goal_scaling: str = "fixed"
     reference_units: int = 9

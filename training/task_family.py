@@ -7,7 +7,7 @@ module measures the numbers that rule is justified by, with the full PyBullet
 backend on short rollouts (no primitive cache needed, so any N): the speed of
 centred triangle head waves of every amplitude from the straight start, and how
 many steps the best of them needs for each goal.  ``python -m training.task_family``
-prints the table of docs/results.md ("A task family fair across N").
+prints the table of docs/results.md#a-task-family-fair-across-n.
 """
 
 from __future__ import annotations
@@ -19,10 +19,9 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from snake_bullet.backends import make_backend
 from training.config import TrainConfig, body_scale, load_config
 from training.gait import pattern_speed
-from training.task import make_graph
+from training.task import backend_for, make_graph
 
 #: Centred triangle waves: +k, -2k, +k steps of 5°: amplitude 5k°, period 4k steps.
 TRIANGLES = tuple(tuple([1] * k + [0] * (2 * k) + [1] * k) for k in range(1, 6))
@@ -31,18 +30,11 @@ TRIANGLES = tuple(tuple([1] * k + [0] * (2 * k) + [1] * k) for k in range(1, 6))
 def gait_speeds(
     config: TrainConfig, patterns: Sequence[Sequence[int]] = TRIANGLES, steps: int = 80
 ) -> list[dict[str, Any]]:
-    """:func:`training.baselines.pattern_speed` of each pattern on the full backend."""
+    """:func:`training.gait.pattern_speed` of each pattern on the full backend."""
     graph = make_graph(config)
     rows = []
     for pattern in patterns:
-        backend = make_backend(
-            "full",
-            config.robot.spec,
-            config.robot.units,
-            config.physics,
-            graph,
-            config.task.start_pose,
-        )
+        backend = backend_for(config, graph, name="full")
         try:
             result = pattern_speed(graph, backend, pattern, steps)
         finally:

@@ -19,14 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from snake_bullet.backends import Backend, make_backend
+from snake_bullet.backends import Backend
 from snake_bullet.errors import ConfigError, RunDirError, expected
 from snake_bullet.propagation import ShapeGraph
 from training.config import TrainConfig
 from training.encoding import StateEncoder
 from training.policy import boltzmann_choice
 from training.qtable import QTable
-from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, make_graph
+from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
 
 
 def target_config(source: TrainConfig, units: int) -> TrainConfig:
@@ -76,15 +76,7 @@ def rollouts(
     owned = backend is None or graph is None
     if backend is None or graph is None:
         graph = make_graph(config)
-        backend = make_backend(
-            config.backend,
-            config.robot.spec,
-            config.robot.units,
-            config.physics,
-            graph,
-            config.task.start_pose,
-            cache_dir,
-        )
+        backend = backend_for(config, graph, cache_dir)
     outcomes: list[int] = []
     steps: list[int] = []
     try:
