@@ -142,5 +142,21 @@ def test_cost_estimate_of_a_grid() -> None:
     est = check_grid(load_config(), cells, jobs=2)
     assert est["cells"] == 4
     assert est["max_agent_steps"] == 4 * 100 * 400
-    # (shape, target) pairs: N = 7 -> 1101, N = 9 -> 4109 (the P = N column of the tables)
-    assert est["primitives_per_n"] == {7: 1101.0, 9: 4109.0}
+    # reachable (shape, target) pairs from straight: N = 7 -> 1100, N = 9 -> 4108
+    assert est["primitives_per_n"] == {7: 1100, 9: 4108}
+    assert est["cold_fill_cpu_hours"] == pytest.approx((1100 * 7 + 4108 * 9) * 0.0045 / 3600)
+
+
+def test_study_figures_per_encoding_and_goal(study, tmp_path: Path) -> None:
+    """Each (encoding, goal) is drawn apart, with its threshold figure; never mixed."""
+    from training.plots_sweep import plot_sweep
+
+    out, _ = study
+    figures = plot_sweep(out, figures=tmp_path / "figs")
+    names = sorted(f.name for f in figures)
+    assert "sweep_exact_body_threshold.png" in names
+    assert "sweep_paper_fixed_heatmap.png" in names
+    assert sum(n.endswith("_threshold.png") for n in names) == 4
+    for figure in figures:
+        data = figure.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) < 150_000

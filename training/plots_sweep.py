@@ -1,4 +1,6 @@
-"""Figures of a learning sweep (matplotlib, Agg): heatmap, success vs p, speed and gait vs p.
+"""Figures of a learning sweep (matplotlib, Agg): heatmap, success vs p, speed and gait vs p;
+for a sweep with encoding/goal axes, the same per (encoding, goal) plus the threshold
+figure (success and greedy steps against p - (N - 1), every N on one axis).
 
 Every figure is drawn from the ``results.csv`` rows (plus, for learning curves,
 the cell records) and written through :func:`snake_bullet.io.atomic_write_bytes`
@@ -193,8 +195,12 @@ def learning_curves(
     n = units if units is not None else all_units[-1]
     curves: dict[int, list[np.ndarray]] = {}
     block = 1
+    axes = {(r.get("encoding") or "", r.get("goal") or "") for r in rows}
     for record_path in sorted((out_dir / "cells").glob(f"N{n}-*.json")):
         record = json.loads(record_path.read_text(encoding="utf-8"))
+        cell = record["cell"]
+        if (cell.get("encoding", ""), cell.get("goal", "")) not in axes:
+            continue  # another encoding or goal family of a study sweep
         curve = record["curve"]
         block = curve["block"]
         curves.setdefault(record["cell"]["past"], []).append(np.asarray(curve["success"]))
@@ -222,13 +228,57 @@ def learning_curves(
     return _save(fig, path)
 
 
+def threshold_figure(rows: Sequence[dict[str, Any]], path: Path, title: str) -> Path:
+    """The study's figure: success (mean and 95% t interval over seeds) and greedy steps
+    (mean over the seeds whose greedy policy reaches the goal) against p - (N - 1), every
+    N on one axis, so a change at the predicted threshold lines up at 0."""
+    from training.sweep_results import mean_interval
+
+    plt = _pyplot()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6))
+    units, _ = _axes(rows)
+    colors = _colors(units)
+    success = _by_cell(rows, "success_rate_last10")
+    steps = _by_cell(rows, "greedy_steps")
+    for n in units:
+        ps = sorted(p for (m, p) in success if m == n)
+        xs = [p - (n - 1) for p in ps]
+        stats = [mean_interval([100 * v for v in success[(n, p)]]) for p in ps]
+        left.errorbar(
+            xs,
+            [m for m, _ in stats],
+            yerr=[h or 0.0 for _, h in stats],
+            fmt="-o",
+            ms=3,
+            capsize=2,
+            color=colors[n],
+            label=f"N={n}",
+        )
+        greedy = [[v for v in steps[(n, p)] if isinstance(v, int)] for p in ps]
+        gx = [x for x, g in zip(xs, greedy, strict=True) if g]
+        right.plot(gx, [float(np.mean(g)) for g in greedy if g], "-o", ms=3, color=colors[n])
+    for ax in (left, right):
+        ax.axvline(0, color="k", ls=":", lw=1)
+        ax.set_xlabel("p − (N − 1)")
+    left.set_ylabel("success rate, last 10% (%)")
+    left.set_ylim(-3, 103)
+    left.legend(fontsize=7)
+    right.set_ylabel("greedy steps to goal (successful seeds)")
+    fig.suptitle(f"{title}; mean ± 95% CI over seeds; {_trials_label(rows)}", fontsize=9)
+    return _save(fig, path)
+
+
 def plot_sweep(
     out_dir: str | os.PathLike[str],
     rows: Sequence[dict[str, Any]] | None = None,
     figures: str | os.PathLike[str] | None = None,
     prefix: str = "sweep_",
 ) -> list[Path]:
-    """Draw every sweep figure from ``out_dir/results.csv`` into ``figures`` (or OUT/figures)."""
+    """Draw every sweep figure from ``out_dir/results.csv`` into ``figures`` (or OUT/figures).
+
+    A sweep with encoding/goal axes gets each (encoding, goal) apart, never mixed, with
+    ``PREFIX<encoding>_<goal>_`` names, plus its :func:`threshold_figure`.
+    """
     from training.sweep_results import read_results
 
     out = Path(out_dir)
@@ -236,6 +286,26 @@ def plot_sweep(
     if not rows:
         return []
     target = Path(figures) if figures is not None else out / "figures"
+
+    def axes_of(r: dict[str, Any]) -> tuple[str, str]:
+        return r.get("encoding") or "", r.get("goal") or ""
+
+    combos = sorted({axes_of(r) for r in rows})
+    if combos == [("", "")]:
+        return _basic_figures(out, rows, target, prefix)
+    written: list[Path] = []
+    for encoding, goal in combos:
+        name = "_".join(v for v in (encoding, goal) if v)
+        subset = [r for r in rows if axes_of(r) == (encoding, goal)]
+        written += _basic_figures(out, subset, target, f"{prefix}{name}_")
+        title = f"encoding {encoding or 'of the config'}, goal {goal or 'of the config'}"
+        written.append(threshold_figure(subset, target / f"{prefix}{name}_threshold.png", title))
+    return written
+
+
+def _basic_figures(
+    out: Path, rows: Sequence[dict[str, Any]], target: Path, prefix: str
+) -> list[Path]:
     written = [
         heatmap(rows, target / f"{prefix}heatmap.png"),
         success_vs_past(rows, target / f"{prefix}success_vs_p.png"),

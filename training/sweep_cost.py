@@ -4,9 +4,8 @@ Checked before any cell, pre-fill or file (cheap checks before expensive work):
 
 * **cells**: at most :data:`MAX_CELLS` (a grid is planned in memory);
 * **N**: the primitives a cold cache must simulate for each N, counted exactly
-  without enumerating (:func:`training.markov.estimated_pairs` at ``P = N``: a
-  ``(shape, target)`` pair is fixed by the last ``N + 1`` head positions); above
-  :data:`MAX_PRIMITIVES` (about a CPU-day at ~0.1 s each) the cache cannot be filled;
+  without expanding the graph (``count_reachable``; mirror symmetry simulates half);
+  above :data:`MAX_PRIMITIVES` (about a CPU-day) the cache cannot be filled;
 * **p**: the state index must fit int64 (``TrainConfig`` refuses it, for every cell
   config built here), and the Q-table of one cell -- dense when it
   fits ``learning.qtable_budget_mb``, else sparse and bounded by one entry per agent
@@ -31,7 +30,7 @@ MAX_PRIMITIVES = 500_000
 MAX_AGENT_STEPS = 10**12
 #: Bytes per sparse Q entry (dict slot, int key, float value), as ``QTable.memory_bytes``.
 SPARSE_ENTRY_BYTES = 100
-SECONDS_PER_PRIMITIVE = 0.1
+SECONDS_PER_PAIR_PER_UNIT = 0.0045
 
 
 class _Cell(Protocol):
@@ -49,15 +48,23 @@ def check_cell_count(*axis_sizes: int) -> int:
     return count
 
 
-def primitives_needed(config: TrainConfig) -> float | None:
-    """Reachable ``(shape, target)`` pairs of this N (None where the count does not apply:
-    actions other than ±5° or a joint limit other than 25°)."""
-    from training.markov import ACTIONS, LIMIT_DEG, estimated_pairs
+def primitives_needed(config: TrainConfig) -> int | None:
+    """Reachable ``(shape, target)`` pairs of this N from the straight start, counted
+    without expanding the graph (:func:`snake_bullet.propagation.count_reachable`);
+    ``None`` for another start (not counted in advance)."""
+    from snake_bullet.propagation import count_reachable
 
     task, units = config.task, config.robot.units
-    if tuple(task.actions_deg) != ACTIONS or task.joint_limit_deg != LIMIT_DEG:
+    if any(task.shape(units)):
         return None
-    return estimated_pairs(units, units, [task.shape(units)], cap=1e300)
+    return count_reachable(units, task.actions_deg, task.joint_limit_deg)[1]
+
+
+def fill_seconds(units: int, pairs: int) -> float:
+    """CPU seconds to simulate ``pairs`` reachable pairs of N = ``units`` (mirror symmetry
+    simulates about half): ``SECONDS_PER_PAIR_PER_UNIT * N`` each, a fit to the measured
+    cost per pair in docs/cache.md (18 ms at N = 9, 68 ms at N = 15) within 2x."""
+    return pairs * SECONDS_PER_PAIR_PER_UNIT * units
 
 
 def qtable_bytes(config: TrainConfig) -> int:
@@ -81,17 +88,18 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
     """Estimate the grid's cost; raise a one-line :class:`ConfigError` if it cannot run."""
     check_cell_count(len(cells))
     configs = [cell.config(base) for cell in cells]
-    primitives: dict[int, float | None] = {}
+    primitives: dict[int, int | None] = {}
     for config in configs:
         units = config.robot.units
         if units not in primitives and config.backend == "cached":
             primitives[units] = needed = primitives_needed(config)
-            if needed is not None and needed > MAX_PRIMITIVES:
-                hours = needed * SECONDS_PER_PRIMITIVE / 3600
+            if needed is not None and needed // 2 > MAX_PRIMITIVES:
+                hours = fill_seconds(units, needed) / 3600
                 raise ConfigError(
-                    f"sweep N={units}: a cold primitive cache needs about {needed:.2g} "
-                    f"simulated (shape, target) steps (~{hours:,.0f} CPU-hours), more than the "
-                    f"{MAX_PRIMITIVES:,} a sweep fills; use smaller N"
+                    f"sweep N={units}: a cold primitive cache needs about {needed // 2:.2g} "
+                    f"simulated steps ({needed:,} reachable (shape, target) pairs, mirror "
+                    f"halves them; ~{hours:,.0f} CPU-hours), more than the {MAX_PRIMITIVES:,} "
+                    "a sweep fills; use smaller N"
                 )
     memory = _memory_bytes()
     worst_table = 0
@@ -110,11 +118,11 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
             f"sweep grid: up to {steps:.2g} agent steps (trials x step cap over "
             f"{len(cells):,} cells), more than {MAX_AGENT_STEPS:.0e}; use fewer cells or trials"
         )
-    known = [p for p in primitives.values() if p is not None]
+    fill = sum(fill_seconds(n, p) for n, p in primitives.items() if p is not None)
     return {
         "cells": len(cells),
         "max_agent_steps": steps,
         "primitives_per_n": primitives,
-        "cold_fill_cpu_hours": sum(known) * SECONDS_PER_PRIMITIVE / 3600,
+        "cold_fill_cpu_hours": fill / 3600,
         "max_qtable_bytes": worst_table,
     }
