@@ -116,7 +116,7 @@ def test_old_results_without_the_study_columns_still_read(tmp_path: Path) -> Non
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--units", "30", "--past", "3"], "cold primitive cache needs about"),
+        (["--units", "30", "--past", "3"], "cannot finish"),
         (["--units", "9", "--past", "60"], "must fit int64"),
         (["--units", "9", "--past", "0..10", "--seeds", "100000"], "cells, more than"),
         (["--units", "1..20000"], "at most 10,000 values"),

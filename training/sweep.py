@@ -89,13 +89,13 @@ class Sweep:
             or aliasing_episodes < 1
         ):
             raise ConfigError(expected("aliasing episodes", "an integer >= 1", aliasing_episodes))
+        from training.run import check_train_feasible
+
+        for units in sorted({c.units for c in cells}):  # the cache's own limits first
+            check_train_feasible(config.replace(**{"robot.units": units}), jobs)
         # Validates every cell and refuses a grid that cannot run, before anything runs.
         self.estimate = check_grid(config, cells, jobs or os.cpu_count() or 1)
         self.aliasing_episodes = aliasing_episodes
-        from training.run import check_train_feasible
-
-        for units in sorted({c.units for c in cells}):
-            check_train_feasible(config.replace(**{"robot.units": units}), jobs)
         self.out = Path(out_dir)
         try:  # now, not after the cache pre-fill and the first cells
             check_writable_dir(self.out)
