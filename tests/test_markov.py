@@ -14,7 +14,6 @@ from training.markov import (
     MAX_PAIRS,
     _count_numpy,
     _count_python,
-    _pack,
     _starts,
     angle_bin,
     enumerate_histories,
@@ -22,6 +21,7 @@ from training.markov import (
     markov_check,
     markov_details,
 )
+from training.packed_keys import pack
 
 GRID = list(range(-25, 26, 5))
 
@@ -255,10 +255,10 @@ def test_pack_is_exact_across_words() -> None:
         (np.array([3, 3, 3, 4, 3 + (1 << 22)]), big),
         (np.array([0, 0, 0, 0, 0]), 2),
     ]
-    key = _pack(cols)
+    key = pack(cols)
     assert key.dtype.kind == "V"
     assert [bool(key[0] == key[i]) for i in range(5)] == [True, True, False, False, False]
-    assert _pack([(np.array([5, 7]), 11)]).dtype == np.int64
+    assert pack([(np.array([5, 7]), 11)]).dtype == np.int64
 
 
 @pytest.mark.parametrize(

@@ -18,6 +18,9 @@ length ``k < P`` is its own observation (the encoder's sentinel code
 Because observations depend on the history, not only the state, the search runs
 over ``(state, last min(t, P) actions)`` pairs; truncation to ``P`` keeps it finite.
 
+The tables of docs/markov_tables.md are :mod:`training.markov_tables`; the exact
+row keys of the enumeration are :mod:`training.packed_keys`.
+
 Result (tests/test_markov.py): from a straight start the claim holds exactly when
 the head angle is observed exactly; with 5° regions under the closed-last-region
 convention (the encoder's) 20° and 25° share a region and it fails for every P.
@@ -37,6 +40,7 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import PropagationState, ShapeGraph
 from training.config import TaskConfig
 from training.encoding import HistoryCodec, angle_region_edges, bin_index, bin_indices
+from training.packed_keys import add_new, pack, sorted_unique
 
 #: The paper task's head actions and joint limit (``TaskConfig``'s defaults): the
 #: claim under test is about that task.
@@ -265,61 +269,6 @@ def _count_python(
     )
 
 
-def _sorted_unique(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sorted distinct values and one index of each (sort-based: numpy's hash path is slow)."""
-    order = np.argsort(values, kind="stable")
-    ordered = values[order]
-    keep = np.ones(len(ordered), dtype=bool)
-    keep[1:] = ordered[1:] != ordered[:-1]
-    return ordered[keep], order[keep]
-
-
-#: Digits are packed into words below this, so a word never overflows int64.
-_WORD = 1 << 62
-
-
-def _pack(columns: Sequence[tuple[np.ndarray, int]]) -> np.ndarray:
-    """An exact key per row from mixed-radix digit columns ``(values, radix)``.
-
-    Digits are packed into int64 words, a new word whenever the next radix would
-    overflow; one word is returned as int64, several as fixed-width bytes (big-endian,
-    so equal rows give equal bytes).  Sorting, ``np.unique`` and ``np.isin`` work on
-    both; only equality matters here.  This keeps the enumeration exact for any N
-    without falling back to the Python engine when ``11^N * 2^P`` passes int64.
-    """
-    words: list[np.ndarray] = []
-    code: np.ndarray | None = None
-    span = 1
-    for values, radix in columns:
-        if code is not None and span * radix >= _WORD:
-            words.append(code)
-            code, span = None, 1
-        digits = values.astype(np.int64)
-        code = digits if code is None else code * radix + digits
-        span *= radix
-    if code is not None:
-        words.append(code)
-    if len(words) == 1:
-        return words[0]
-    stacked = np.ascontiguousarray(np.stack(words, axis=1).astype(">i8"))
-    return stacked.view(np.dtype((np.void, 8 * len(words)))).ravel()
-
-
-def _add_new(
-    seen: np.ndarray | None, keys: np.ndarray, index: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Merge sorted distinct ``keys`` into the sorted ``seen``; returns it and the ``index``
-    entries of the keys that were new.  Binary search and one linear insert per layer:
-    re-sorting the growing set every layer dominated the random-start runs (N >= 13)."""
-    if seen is None or not len(seen):
-        return keys, index
-    at = np.searchsorted(seen, keys)
-    found = at < len(seen)
-    found[found] = seen[at[found]] == keys[found]
-    fresh = ~found
-    return np.insert(seen, at[fresh], keys[fresh]), index[fresh]
-
-
 def _count_numpy(
     starts: Sequence[Sequence[int]], past: int, bin_deg: float
 ) -> tuple[np.ndarray, np.ndarray, int]:
@@ -360,12 +309,12 @@ def _count_numpy(
             shape_cols = [((ang[:, j] - lo) // step, base) for j in range(units)]
             tail = (pend[:, past:] + step * (pend_base // 2)) // step
             tail_cols = [(tail[:, j], pend_base) for j in range(tail.shape[1])]
-            key = _pack([*shape_cols, *tail_cols, (hist, full)])
-            seen, first = _add_new(seen, *_sorted_unique(key))
+            key = pack([*shape_cols, *tail_cols, (hist, full)])
+            seen, first = add_new(seen, *sorted_unique(key))
             ang, pend, hist, obs = ang[first], pend[first], hist[first], obs[first]
             shape_cols = [(c[first], r) for c, r in shape_cols]
-            pair = _pack([(obs, n_bins * codes), *shape_cols])
-            seen_pairs, one = _add_new(seen_pairs, *_sorted_unique(pair))
+            pair = pack([(obs, n_bins * codes), *shape_cols])
+            seen_pairs, one = add_new(seen_pairs, *sorted_unique(pair))
             pair_obs.append(obs[one])
         else:  # distinct starts + equal history give distinct angles: no duplicates here
             pair_obs.append(obs)
@@ -451,56 +400,7 @@ def markov_check(
     return {k: d[k] for k in keys}
 
 
-def _table(title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: object) -> list[str]:
-    """One markdown table; cells beyond ``P = max(10, N + 1)`` are left empty ("")."""
-    lines = [f"### {title}", "", "| N \\ P | " + " | ".join(str(p) for p in pasts) + " |"]
-    lines.append("|---|" + "---|" * len(pasts))
-    for n in units:
-        results = [
-            markov_check(n, p, **kwargs) if p <= max(10, n + 1) else None  # type: ignore[arg-type]
-            for p in pasts
-        ]
-        cells = [
-            "" if r is None else f"{r['aliased_observations']}/{r['observations']}" for r in results
-        ]
-        lines.append(f"| {n} | " + " | ".join(cells) + " |")
-    return [*lines, ""]
-
-
-def tables_markdown() -> str:
-    """The aliasing tables in docs/markov_tables.md (``python -m training.markov``)."""
-    units, pasts = range(2, TABLE_MAX_UNITS + 1), range(TABLE_MAX_UNITS + 2)
-    out = [
-        "# Markov (aliasing) check tables",
-        "",
-        "Regenerate: `PYTHONPATH=. python -m training.markov > docs/markov_tables.md`",
-        "",
-        f"N = 2..{TABLE_MAX_UNITS}, P = 0..max(10, N + 1).",
-        "Cells: `aliased_observations/observations`.  An observation is (head-angle",
-        "region, last min(t, P) actions); it is aliased when more than one full",
-        "propagation state (angles + pending changes) can produce it.  0 = Markov.",
-        "Joint limit ±25°, actions ±5°.  A region width at or below the 5° action step",
-        "(5° and 1° alike) is the exact head angle; wider regions follow the learner's",
-        "numpy.histogram convention (last region closed).  Random starts: all 11^N grid",
-        f"shapes for N <= 4, else {DEFAULT_SAMPLES} shapes drawn with default_rng(0) (a",
-        "lower bound: with all starts every observation is aliased for N >= 2 and",
-        "P <= N + 8, because the tail joint moves less than 50° within the history, so",
-        "its start angle can be shifted by 5° without changing the observation).",
-        "",
-    ]
-    out += _table("Exact head angle (1° regions), straight start", units, pasts, angle_bin_deg=1)
-    out += _table("5° regions, straight start", units, pasts, angle_bin_deg=5)
-    out += _table("10° regions, straight start", units, pasts, angle_bin_deg=10)
-    out += _table("5° regions, random start", units, pasts, angle_bin_deg=5, initial="random")
-    out += _table(
-        "Exact head angle (1° regions), random start",
-        units,
-        pasts,
-        angle_bin_deg=1,
-        initial="random",
-    )
-    return "\n".join(out)
-
-
 if __name__ == "__main__":  # pragma: no cover
+    from training.markov_tables import tables_markdown
+
     sys.stdout.write(tables_markdown())
