@@ -40,9 +40,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from snake_bullet.feasibility import count_pairs  # noqa: E402
-from snake_bullet.primitives import simulate_primitive  # noqa: E402
+from snake_bullet.primitives import DEFAULT_VALIDITY, simulate_primitive  # noqa: E402
 from snake_bullet.propagation import ShapeGraph  # noqa: E402
 from training.config import load_config  # noqa: E402
+
+#: The coast every primitive is simulated with (part of its validity check).
+COAST = DEFAULT_VALIDITY.coast_duration
 
 PAPER = ROOT / "training" / "configs" / "paper.toml"
 
@@ -70,10 +73,10 @@ def ms_per_primitive(units: int, count: int = 16) -> float:
     pairs = sample_pairs(units, count)
     world = World(units, config.robot.spec, config.physics)
     try:
-        simulate_primitive(world, *pairs[0])  # warm-up
+        simulate_primitive(world, *pairs[0], COAST)  # warm-up
         start = time.perf_counter()
         for p in pairs:
-            simulate_primitive(world, *p)
+            simulate_primitive(world, *p, COAST)
         return (time.perf_counter() - start) / len(pairs) * 1000
     finally:
         world.close()
@@ -94,7 +97,7 @@ def reference() -> float:
     try:
         start = time.perf_counter()
         for p in _REF_PAIRS:
-            simulate_primitive(world, *p)
+            simulate_primitive(world, *p, COAST)
         return (time.perf_counter() - start) / len(_REF_PAIRS) * 1000
     finally:
         world.close()

@@ -2,6 +2,12 @@
 
 ``training/configs/paper.toml`` names the paper section of each value; the
 dataclass defaults are the same values, so ``TrainConfig()`` *is* the paper run.
+
+Why one module of ~420 lines: its section dataclasses (robot, task, encoding,
+learning) and the whole config validate against each other in
+``TrainConfig.__post_init__`` (a task joint limit against the robot's unit, the
+encoding's int64 state index against the action count), and splitting them would
+spread one validation across files.
 """
 
 from __future__ import annotations

@@ -13,6 +13,11 @@ Layout of a run directory::
 Every file goes through the atomic writer, so a ``kill -9`` at any moment
 leaves the last checkpoint intact; ``resume`` restarts from it and gives the
 same history as an uninterrupted run.
+
+Why one module of ~420 lines: the run directory's layout, its checkpoint writer and
+the train/evaluate drivers share the same invariants (what a crash may leave, what a
+resume compares); ``evaluate --units M`` (transfer) already lives in
+:mod:`training.transfer`.
 """
 
 from __future__ import annotations
