@@ -39,6 +39,17 @@ MAX_SOLVER_ITERATIONS = 1_000
 MAX_SUBSTEPS = 10_000
 
 
+def require_positive(name: str, value: object) -> None:
+    """Refuse anything but a finite number > 0 (bools are not numbers here)."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value <= 0
+    ):
+        raise ConfigError(expected(name, "a finite number > 0", value))
+
+
 @dataclass(frozen=True)
 class PhysicsConfig:
     """Everything that changes the motion of the snake for a given URDF."""
@@ -87,14 +98,7 @@ class PhysicsConfig:
             "position_gain",
             "coulomb_time_constant",
         ):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not math.isfinite(value)
-                or value <= 0
-            ):
-                raise ConfigError(expected(name, "a finite number > 0", value))
+            require_positive(name, getattr(self, name))
         for name in ("settle_duration", "velocity_gain"):
             value = getattr(self, name)
             if (

@@ -44,9 +44,9 @@ from pathlib import Path
 from typing import Any
 
 from snake_bullet.cache_store import CacheStore
-from snake_bullet.errors import CacheError, ConfigError, expected
+from snake_bullet.errors import CacheError
 from snake_bullet.generator import urdf_text
-from snake_bullet.physics import PhysicsConfig
+from snake_bullet.physics import PhysicsConfig, require_positive
 from snake_bullet.poses import Pose, relative
 from snake_bullet.unit import UnitSpec
 
@@ -100,14 +100,7 @@ class Validity:
 
     def __post_init__(self) -> None:
         for name in ("coast_duration", "max_drift", "max_turn"):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not math.isfinite(value)
-                or value <= 0
-            ):
-                raise ConfigError(expected(f"validity.{name}", "a finite number > 0", value))
+            require_positive(f"validity.{name}", getattr(self, name))
 
     def accepts(self, value: Value) -> bool:
         return value[4] <= self.max_drift and value[5] <= self.max_turn
