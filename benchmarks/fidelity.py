@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from snake_bullet.backends import CachedBackend, FullBackend
+from snake_bullet.backends import CachedBackend
+from snake_bullet.fidelity import composition_error, full_head_poses, random_in_limit_actions
 from snake_bullet.physics import PhysicsConfig
-from snake_bullet.poses import compose
 from snake_bullet.primitives import DEFAULT_VALIDITY, PrimitiveCache, Validity
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
@@ -34,53 +34,26 @@ from snake_bullet.unit import UnitSpec
 START = (0.0, 0.0, math.pi)
 
 
-def random_in_limit_actions(graph: ShapeGraph, steps: int, seed: int) -> list[int]:
-    rng = np.random.default_rng(seed)
-    node, actions = graph.root, []
-    for _ in range(steps):
-        options = [a for a, succ in enumerate(graph.successors(node)) if succ >= 0]
-        action = int(rng.choice(options))
-        actions.append(action)
-        node = graph.successors(node)[action]
-    return actions
-
-
 def compare(
     units: int, steps: int, cache_dir: str, physics: PhysicsConfig, validity: Validity
 ) -> dict[str, float]:
     spec = UnitSpec.from_urdf()
     graph = ShapeGraph((0,) * units, (-5, 5), 25)
-    actions = random_in_limit_actions(graph, steps, seed=units)
+    actions = random_in_limit_actions(graph, steps, np.random.default_rng(units))
     started = time.perf_counter()
-    full = FullBackend(spec, units, physics, graph, START)
-    try:
-        full.begin_trial()
-        reference = [full.world.head_pose()]
-        node = graph.root
-        for action in actions:
-            full.transition(node, action)
-            node = graph.successors(node)[action]
-            reference.append(full.world.head_pose())
-    finally:
-        full.close()
+    reference = full_head_poses(spec, units, physics, graph, actions, START)
     full_s = time.perf_counter() - started
     started = time.perf_counter()
     cache = PrimitiveCache(spec, units, physics, cache_dir, validity)
     cached = CachedBackend(cache, graph)
     try:
-        node, pose = graph.root, reference[0]
-        worst_pos = worst_yaw = 0.0
-        for action, (x, y, yaw) in zip(actions, reference[1:], strict=True):
-            pose = compose(pose, cached.transition(node, action))
-            node = graph.successors(node)[action]
-            worst_pos = max(worst_pos, math.hypot(x - pose[0], y - pose[1]))
-            worst_yaw = max(worst_yaw, abs(math.remainder(yaw - pose[2], 2 * math.pi)))
+        worst_pos, worst_yaw = composition_error(cached, graph, actions, reference)
         simulated = cached.cache.misses
     finally:
         cached.close()
     return {
         "pos": worst_pos,
-        "yaw": math.degrees(worst_yaw),
+        "yaw": worst_yaw,
         "travelled": math.dist(reference[0][:2], reference[-1][:2]),
         "full_s": full_s,
         "cached_s": time.perf_counter() - started,

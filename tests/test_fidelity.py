@@ -17,9 +17,11 @@ from functools import cache
 import numpy as np
 import pytest
 
-from snake_bullet.backends import Backend, CachedBackend, FullBackend
+from snake_bullet import fidelity
+from snake_bullet.backends import Backend, CachedBackend
+from snake_bullet.fidelity import full_head_poses, random_in_limit_actions
 from snake_bullet.physics import PhysicsConfig
-from snake_bullet.poses import Pose, compose
+from snake_bullet.poses import Pose
 from snake_bullet.primitives import PrimitiveCache
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
@@ -34,33 +36,12 @@ START = (0.0, 0.0, math.pi)
 BOUNDS = {3: (2.5e-7, 1.5e-4), 9: (1e-4, 7e-3), 11: (1e-4, 4e-3)}
 
 
-def random_in_limit_actions(graph: ShapeGraph, steps: int, seed: int) -> list[int]:
-    rng = np.random.default_rng(seed)
-    node, actions = graph.root, []
-    for _ in range(steps):
-        options = [a for a, succ in enumerate(graph.successors(node)) if succ >= 0]
-        action = int(rng.choice(options))
-        actions.append(action)
-        node = graph.successors(node)[action]
-    return actions
-
-
 @cache
 def full_run(units: int) -> tuple[ShapeGraph, tuple[int, ...], tuple[Pose, ...]]:
     """The continuous reference: the graph, the actions and the head pose after each."""
     graph = ShapeGraph((0,) * units, (-5, 5), 25)
-    actions = random_in_limit_actions(graph, STEPS, seed=units)
-    full = FullBackend(UnitSpec.from_urdf(), units, PhysicsConfig(), graph, START)
-    try:
-        full.begin_trial()
-        poses = [full.world.head_pose()]
-        node = graph.root
-        for action in actions:
-            full.transition(node, action)
-            node = graph.successors(node)[action]
-            poses.append(full.world.head_pose())
-    finally:
-        full.close()
+    actions = random_in_limit_actions(graph, STEPS, np.random.default_rng(units))
+    poses = full_head_poses(UnitSpec.from_urdf(), units, PhysicsConfig(), graph, actions, START)
     return graph, tuple(actions), tuple(poses)
 
 
@@ -70,16 +51,9 @@ def composition_error(units: int, backend: Callable[[ShapeGraph], Backend]) -> t
     graph, actions, reference = full_run(units)
     model = backend(graph)
     try:
-        node, pose = graph.root, reference[0]
-        worst_pos = worst_yaw = 0.0
-        for action, (x, y, yaw) in zip(actions, reference[1:], strict=True):
-            pose = compose(pose, model.transition(node, action))
-            node = graph.successors(node)[action]
-            worst_pos = max(worst_pos, math.hypot(x - pose[0], y - pose[1]))
-            worst_yaw = max(worst_yaw, abs(math.remainder(yaw - pose[2], 2 * math.pi)))
+        return fidelity.composition_error(model, graph, actions, reference)
     finally:
         model.close()
-    return worst_pos, math.degrees(worst_yaw)
 
 
 def within_bounds(units: int, error: tuple[float, float]) -> bool:
