@@ -18,6 +18,9 @@ Parts (``--parts``, default all):
     then a cold 20,000-trial paper-like run (the paper config at that N, p = 8) on
     demand with J workers, stopped after ``--budget`` seconds: trials done, pairs
     reached, pairs simulated (reached plus look-ahead) and the reachable count.
+    With ``--cache-dir DIR`` the runs fill DIR instead of a temporary folder, so a
+    later sweep reuses what they simulated; an N whose cache file is already in DIR
+    is refused (the run would not be cold).
 
 Usage::
 
@@ -138,7 +141,10 @@ def part_cold(baseline: Path | None, jobs: int) -> None:
         print(f"\nhistories identical: {len(digests) == 1}\n")
 
 
-def part_scaling(units_list: list[int], trials: int, jobs: int, budget: float) -> None:
+def part_scaling(
+    units_list: list[int], trials: int, jobs: int, budget: float, keep: Path | None = None
+) -> None:
+    from snake_bullet.primitives import cache_file, physics_key
     from training.trainer import Trainer
 
     print(f"## on-demand scaling ({trials:,}-trial paper-like runs, p = 8, --jobs {jobs}, "
@@ -152,7 +158,13 @@ def part_scaling(units_list: list[int], trials: int, jobs: int, budget: float) -
         config = load_config(PAPER, **{"robot.units": n, "learning.trials": trials})
         task = config.task
         total = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as scratch:
+            tmp = str(keep) if keep is not None else scratch
+            key = physics_key(config.robot.spec, n, config.physics, DEFAULT_VALIDITY)
+            existing = cache_file(Path(tmp), n, key)
+            if existing.exists():
+                print(f"| {n} | refused: {existing} exists, so the run would not be cold |||||")
+                continue
             start = time.perf_counter()
             note = ""
             try:
@@ -183,13 +195,15 @@ def main() -> None:
     parser.add_argument("--units", default="5,7,9,11,13,15")
     parser.add_argument("--trials", type=int, default=20_000)
     parser.add_argument("--budget", type=float, default=1800.0)
+    parser.add_argument("--cache-dir", type=Path, help="fill (and keep) this cache folder")
     args = parser.parse_args()
     parts = args.parts.split(",")
     print(f"load average at start: {os.getloadavg()}")
     if "cold" in parts:
         part_cold(args.baseline, args.jobs)
     if "scaling" in parts:
-        part_scaling([int(u) for u in args.units.split(",")], args.trials, args.jobs, args.budget)
+        part_scaling([int(u) for u in args.units.split(",")], args.trials, args.jobs, args.budget,
+                     args.cache_dir)  # fmt: skip
     print(f"load average at end: {os.getloadavg()}")
 
 

@@ -13,8 +13,10 @@ the head points to +x of its own frame and the body trails behind it.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -136,7 +138,20 @@ def _fmt(token: str) -> str:
 
 
 def urdf_text(spec: UnitSpec, units: int) -> str:
-    """Byte-stable URDF text of the N-unit snake, validated before it is returned."""
+    """Byte-stable URDF text of the N-unit snake, validated before it is returned.
+
+    Remembered per (spec, units) (:mod:`snake_bullet.urdf_memo`), so a body built
+    before is had without importing yourdfpy.
+    """
+    from snake_bullet.urdf_memo import remembered
+
+    units = validate_units(units)
+    inputs = json.dumps([asdict(spec), units], sort_keys=True).encode()
+    text: str = remembered("snake", Path(__file__), inputs, lambda: _generate(spec, units))
+    return text
+
+
+def _generate(spec: UnitSpec, units: int) -> str:
     import yourdfpy
     from lxml import etree
 

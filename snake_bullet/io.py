@@ -33,6 +33,14 @@ def _umask() -> int:
     return mask
 
 
+def default_cache_dir() -> Path:
+    """The user's cache folder: ``$SNAKE_BULLET_CACHE``, else ``$XDG_CACHE_HOME/snake-bullet``."""
+    env = os.environ.get("SNAKE_BULLET_CACHE")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "snake-bullet"
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically: temp file, fsync, rename, fsync dir."""
     target = Path(path)

@@ -46,6 +46,7 @@ from typing import Any
 from snake_bullet.cache_store import CacheStore
 from snake_bullet.errors import CacheError
 from snake_bullet.generator import urdf_text
+from snake_bullet.io import default_cache_dir
 from snake_bullet.physics import PhysicsConfig, require_positive
 from snake_bullet.poses import Pose, relative
 from snake_bullet.unit import UnitSpec
@@ -110,13 +111,6 @@ class Validity:
 
 
 DEFAULT_VALIDITY = Validity()
-
-
-def default_cache_dir() -> Path:
-    env = os.environ.get("SNAKE_BULLET_CACHE")
-    if env:
-        return Path(env)
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "snake-bullet"
 
 
 def simulation_source() -> str:
@@ -196,6 +190,11 @@ def simulate_primitive(
     return dx, dy, dyaw, residual, math.hypot(cx, cy), abs(cyaw)
 
 
+def cache_file(directory: Path, units: int, key: str) -> Path:
+    """Where the primitives of ``units`` under ``key`` live in ``directory``."""
+    return directory / f"primitives-N{units}-{key[:16]}.sbc"
+
+
 class PrimitiveCache:
     """In-memory memo with atomic, checksummed persistence.
 
@@ -222,7 +221,7 @@ class PrimitiveCache:
         self.validity = validity
         self.key = physics_key(spec, units, physics, validity)
         directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-        self.path = directory / f"primitives-N{units}-{self.key[:16]}.sbc"
+        self.path = cache_file(directory, units, self.key)
         self.notify = notify or (lambda message: print(message, file=sys.stderr))
         self.entries: dict[Key, Value] = {}
         self.dirty = False

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -88,12 +88,27 @@ class UnitSpec:
 
     @classmethod
     def from_urdf(cls, path: str | os.PathLike[str] | None = None) -> UnitSpec:
-        """Read the unit from a URDF with exactly one joint and one bodied link."""
-        from lxml import etree
+        """Read the unit from a URDF with exactly one joint and one bodied link.
+
+        The result is remembered per file content (:mod:`snake_bullet.urdf_memo`), so a
+        known file is read without importing yourdfpy.
+        """
+        from snake_bullet.urdf_memo import remembered
 
         source = Path(path) if path is not None else default_unit_path()
         if not source.is_file():
             raise URDFError(f"unit URDF {str(source)!r} does not exist")
+        try:
+            content = source.read_bytes()
+        except OSError as exc:
+            raise URDFError(f"unit URDF {str(source)!r} cannot be read: {exc.strerror}") from None
+        found = remembered("unit", Path(__file__), content, lambda: asdict(cls._parse(source)))
+        return cls(**{**found, "rgba": tuple(found["rgba"])})
+
+    @classmethod
+    def _parse(cls, source: Path) -> UnitSpec:
+        from lxml import etree
+
         try:  # strict XML first: yourdfpy would log the syntax error and parse in recovery mode
             root = etree.parse(str(source), etree.XMLParser(remove_blank_text=True)).getroot()
         except etree.XMLSyntaxError as exc:

@@ -37,7 +37,8 @@ class WholeBodyLearner:
     """Eqs. (8)–(9): state = every joint's angle region + head position; A^N joint actions."""
 
     def __init__(self, config: TrainConfig, cache_dir: str | None = None) -> None:
-        from snake_bullet.primitives import PrimitiveCache, default_cache_dir
+        from snake_bullet.io import default_cache_dir
+        from snake_bullet.primitives import PrimitiveCache
 
         units = config.robot.units
         if units > MAX_WHOLE_BODY_UNITS:
