@@ -106,3 +106,49 @@ def test_resume_refuses_a_checkpoint_from_another_config(tmp_path, cache, capsys
     err = capsys.readouterr().err
     assert code == 2 and "different config" in err and len(err.strip().splitlines()) == 1
     assert (out / "checkpoint.sbc").read_bytes() == checkpoint
+
+
+@pytest.mark.parametrize(
+    ("units", "overrides", "expected"),
+    [
+        (9, {}, 4108),  # the paper body: prefilled
+        (11, {}, 15334),  # the largest N at or under the limit
+        (12, {}, None),  # 29,680 pairs: on demand
+        (9, {"backend": "full"}, None),  # nothing to fill
+        (3, {"task.initial_shape": [5, 0, 0]}, None),  # uncounted: on demand
+    ],
+)
+def test_the_fill_choice_follows_the_pair_count(units, overrides, expected) -> None:
+    from training.task import PREFILL_MAX_PAIRS, reachable_pairs_to_prefill
+
+    config = load_config(**{"robot.units": units, **overrides})
+    assert reachable_pairs_to_prefill(config) == expected
+    assert expected is None or expected <= PREFILL_MAX_PAIRS
+
+
+@pytest.mark.parametrize(
+    ("flags", "prefill"), [([], True), (["--prefill"], True), (["--on-demand"], False)]
+)
+def test_train_prefills_small_bodies_unless_told(
+    tmp_path, cache, monkeypatch, flags, prefill
+) -> None:
+    """The default prefills N = 3 (36 pairs); ``--on-demand`` keeps it from doing so."""
+    import training.run as run_module
+
+    calls: list[int] = []
+    real = run_module.prefill_cache
+    monkeypatch.setattr(
+        run_module, "prefill_cache", lambda t, j=None: calls.append(1) or real(t, j)
+    )
+    out = tmp_path / "run"
+    assert (
+        main(["train", *TINY, "--out", str(out), "--cache-dir", cache, "--jobs", "1", *flags]) == 0
+    )
+    assert bool(calls) is prefill
+
+
+def test_prefill_and_on_demand_exclude_each_other(tmp_path, capsys) -> None:
+    with pytest.raises(SystemExit) as stop:
+        main(["train", *TINY, "--out", str(tmp_path / "r"), "--prefill", "--on-demand"])
+    assert stop.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err

@@ -50,7 +50,7 @@ from training import plots
 from training.config import TrainConfig, diff_configs, load_config
 from training.metrics import outcome_counts, rate_per, success_rate_last
 from training.qtable import QTable
-from training.task import OUTCOMES, SUCCESS
+from training.task import OUTCOMES, SUCCESS, reachable_pairs_to_prefill
 from training.trainer import History, Trainer
 
 CHECKPOINT = "checkpoint.sbc"
@@ -307,13 +307,15 @@ def train(
     cache_dir: str | None = None,
     jobs: int | None = None,
     progress: Callable[[int, int, int], None] | None = None,
-    prefill: bool = False,
+    prefill: bool | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a training run into ``out``; returns the summary.
 
-    On the cached backend the primitives the run reaches are simulated on demand by
-    ``jobs`` workers (default: all cores) and journaled as they come; ``prefill``
-    simulates every reachable pair first instead (docs/cache.md compares the two).
+    On the cached backend missing primitives are simulated by ``jobs`` workers
+    (default: all cores) and journaled as they come: all reachable pairs first with
+    ``prefill``, else only those the run reaches, on demand.  ``None`` chooses by the
+    pair count (:func:`training.task.reachable_pairs_to_prefill`; docs/cache.md
+    compares the two).
     """
     check_train_feasible(config, jobs)
     run = Run(out, config, resume=resume)
@@ -321,6 +323,8 @@ def train(
     with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(jobs)) as trainer:
         if resume:
             run.load_checkpoint(trainer)
+        if prefill is None:
+            prefill = reachable_pairs_to_prefill(config) is not None
         if prefill and config.backend == "cached":
             prefill_cache(trainer, jobs)
         if not resume:  # only now: a failed start (cache, physics) leaves nothing behind

@@ -52,9 +52,6 @@ from training.sweep_results import BASE_COLUMNS, results_csv
 FORMAT = "snake-bullet-sweep"
 VERSION = 1
 EXECUTORS = ("local", "ray")
-#: Pre-fill an N's cache when it has at most this many reachable pairs (N <= 11); above
-#: that a cell reaches a small part of them (docs/cache.md), so the cells fill on demand.
-PREFILL_MAX_PAIRS = 20_000
 
 
 def _stderr(message: str) -> None:
@@ -317,16 +314,16 @@ def prefill(
     from snake_bullet import fill
     from snake_bullet.feasibility import count_pairs
     from snake_bullet.primitives import PrimitiveCache
-    from training.task import make_graph
+    from training.task import PREFILL_MAX_PAIRS, make_graph, reachable_pairs_to_prefill
 
     if config.backend != "cached":
         return {}
     simulated: dict[int, int] = {}
     for n in sorted(set(units)):
         config_n = config.replace(**{"robot.units": n})
-        task = config_n.task
-        pairs = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
-        if pairs is None or pairs > PREFILL_MAX_PAIRS:
+        if reachable_pairs_to_prefill(config_n) is None:
+            task = config_n.task
+            pairs = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
             notify(
                 f"prefill: N={n} has {'an uncounted number of' if pairs is None else f'{pairs:,}'}"
                 f" reachable pairs (prefill limit {PREFILL_MAX_PAIRS:,}); its cells fill on demand"

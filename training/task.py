@@ -57,6 +57,25 @@ def backend_for(
     )
 
 
+#: Fill an N's cache completely before learning when it has at most this many reachable
+#: pairs (N <= 11 from a straight start).  A 20,000-trial paper-like run reaches 97.9%
+#: of them at N = 9 and 85.7% at N = 11, which is 97% of the simulations a prefill
+#: makes (mirror couples count once), so there a parallel prefill, which never makes
+#: the learner wait, is the cheaper way (docs/cache.md).  Larger N fill on demand.
+PREFILL_MAX_PAIRS = 20_000
+
+
+def reachable_pairs_to_prefill(config: TrainConfig) -> int | None:
+    """The reachable pair count when a cached-backend ``config`` should prefill, else ``None``."""
+    from snake_bullet.feasibility import count_pairs
+
+    if config.backend != "cached":
+        return None
+    task, units = config.task, config.robot.units
+    pairs = count_pairs(task.shape(units), task.actions_deg, task.joint_limit_deg)
+    return pairs if pairs is not None and pairs <= PREFILL_MAX_PAIRS else None
+
+
 @dataclass
 class StepResult:
     reward: float

@@ -67,10 +67,20 @@ def add_parser(sub: Any) -> None:
         type=worker_count,
         help="workers simulating missing primitives (default: all cores)",
     )
-    p.add_argument(
+    fill = p.add_mutually_exclusive_group()
+    fill.add_argument(
         "--prefill",
-        action="store_true",
-        help="simulate every reachable primitive first (default: only those the run reaches)",
+        dest="prefill",
+        action="store_const",
+        const=True,
+        help="simulate every reachable primitive first (the default for N <= 11)",
+    )
+    fill.add_argument(
+        "--on-demand",
+        dest="prefill",
+        action="store_const",
+        const=False,
+        help="simulate only the primitives the run reaches (the default for N >= 12)",
     )
     p.set_defaults(func=_run)
 
