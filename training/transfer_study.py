@@ -1,0 +1,187 @@
+"""Transfer across N, measured: head policies trained at N, rolled out at N - 2, N + 2, N + 4.
+
+For each source body N (default 7, 9, 11, 13, 15) and seed, one run is trained
+natively at p = N - 1 (the memory that makes the observation Markov on its own
+body) with the exact head-angle encoding and the body-scaled goal (the task that is
+fair across N, docs/results.md).  Each finished policy is then rolled out on its
+own body and on every other body of the grid within N - 2..N + 4 by
+:func:`training.transfer.transfer`: one greedy trial and ``--episodes`` Boltzmann
+trials at the learner's temperature.  The native policy of the target body is the
+yardstick: the run trained at M with p = M - 1.  Runs are kept in ``--out`` and
+reused, so a second call only evaluates (and a killed one resumes).
+
+    python -m training.transfer_study [--units 7,9,11,13,15] [--seeds 3] [--out runs/transfer]
+
+prints the table of docs/results.md#transfer-across-n and writes ``OUT/transfer.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from snake_bullet.io import atomic_write_text
+from training.axes import apply_axes
+from training.config import TrainConfig, load_config
+
+OFFSETS = (-2, 2, 4)
+
+
+def source_config(units: int, seed: int, trials: int) -> TrainConfig:
+    """The native run at ``units``: p = N - 1, exact head angle, body-scaled goal."""
+    base = apply_axes(load_config(None), "exact", "body")
+    return base.replace(
+        **{
+            "robot.units": units,
+            "encoding.past": units - 1,
+            "learning.seed": seed,
+            "learning.trials": trials,
+        }
+    )
+
+
+def ensure_run(config: TrainConfig, out: Path, cache_dir: str | None, jobs: int | None) -> Path:
+    """Train ``config`` into ``out`` unless it has finished there; resume a killed run."""
+    from training.run import train
+
+    if (out / "summary.json").is_file():
+        return out
+    train(config, out, resume=(out / "checkpoint.sbc").is_file(), cache_dir=cache_dir, jobs=jobs)
+    return out
+
+
+def _mean(values: list[float]) -> float | None:
+    return sum(values) / len(values) if values else None
+
+
+def study(
+    units: list[int],
+    seeds: int,
+    trials: int,
+    episodes: int,
+    out: Path,
+    cache_dir: str | None = None,
+    jobs: int | None = None,
+) -> list[dict[str, Any]]:
+    """One record per (source N, target M, seed): greedy and stochastic success and steps."""
+    from training.transfer import transfer
+
+    runs: dict[tuple[int, int], Path] = {}
+    for n in units:
+        for seed in range(seeds):
+            start = time.perf_counter()
+            runs[n, seed] = ensure_run(
+                source_config(n, seed, trials), out / f"N{n}-s{seed}", cache_dir, jobs
+            )
+            print(f"trained N={n} seed={seed} ({time.perf_counter() - start:.0f} s)", flush=True)
+    records = []
+    for (n, seed), run in runs.items():
+        for m in [n, *(n + d for d in OFFSETS)]:
+            if m not in units:
+                continue
+            result = transfer(run, m, episodes, stochastic=True, seed=seed, cache_dir=cache_dir)
+            records.append(
+                {
+                    "trained_units": n,
+                    "units": m,
+                    "seed": seed,
+                    "past": n - 1,
+                    "greedy_success": int(result["greedy"]["outcome"] == "success"),
+                    "greedy_steps": result["greedy"]["steps"],
+                    "stochastic_success": result["stochastic"]["success_rate"],
+                    "stochastic_steps": result["stochastic"]["steps_mean_success"],
+                }
+            )
+    atomic_write_text(out / "transfer.json", json.dumps(records, indent=1) + "\n")
+    return records
+
+
+def table(records: list[dict[str, Any]]) -> str:
+    """Per (trained N, body M), seed means next to the native policy at M."""
+    native = {
+        r["units"]: r for r in _summaries(records) if r["trained_units"] == r["units"]
+    }  # fmt: skip
+    lines = [
+        "| trained at N (p = N−1) | body M | greedy success | greedy steps (successes) | "
+        "Boltzmann success | Boltzmann steps | native at M: greedy / Boltzmann success |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in _summaries(records):
+        home = native.get(row["units"])
+        yardstick = (
+            f"{home['greedy_success']:.2f} / {home['stochastic_success']:.2f}" if home else "—"
+        )
+        lines.append(
+            f"| {row['trained_units']} | {row['units']} | {row['greedy_success']:.2f} | "
+            f"{_fmt(row['greedy_steps'])} | {row['stochastic_success']:.2f} | "
+            f"{_fmt(row['stochastic_steps'])} | {yardstick} |"
+        )
+    return "\n".join(lines)
+
+
+def _fmt(value: float | None) -> str:
+    return "—" if value is None or math.isnan(value) else f"{value:.0f}"
+
+
+def _summaries(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    groups: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((r["trained_units"], r["units"]), []).append(r)
+    rows = []
+    for (n, m), group in sorted(groups.items()):
+        wins = [r for r in group if r["greedy_success"]]
+        steps = [r["stochastic_steps"] for r in group if r["stochastic_steps"] is not None]
+        rows.append(
+            {
+                "trained_units": n,
+                "units": m,
+                "greedy_success": _mean([r["greedy_success"] for r in group]),
+                "greedy_steps": _mean([r["greedy_steps"] for r in wins]),
+                "stochastic_success": _mean([r["stochastic_success"] for r in group]),
+                "stochastic_steps": _mean(steps),
+            }
+        )
+    return rows
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise ValueError(text)
+    return value
+
+
+def _units(text: str) -> list[int]:
+    return [_positive(part) for part in text.split(",")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--units", type=_units, default=[7, 9, 11, 13, 15])
+    parser.add_argument("--seeds", type=_positive, default=3)
+    parser.add_argument("--trials", type=_positive, default=20_000)
+    parser.add_argument("--episodes", type=_positive, default=100)
+    parser.add_argument("--out", type=Path, default=Path("runs/transfer"))
+    parser.add_argument("--cache-dir", default=None)
+    parser.add_argument("--jobs", type=_positive, default=None)
+    args = parser.parse_args(argv)
+    from snake_bullet.errors import SnakeBulletError
+
+    try:
+        records = study(
+            args.units, args.seeds, args.trials, args.episodes, args.out, args.cache_dir, args.jobs
+        )
+    except SnakeBulletError as exc:
+        print(f"transfer_study: {exc}", file=sys.stderr)
+        return 2
+    print(table(records))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
