@@ -87,12 +87,12 @@ def test_an_initial_shape_does_not_transfer() -> None:
 
 
 def test_the_transfer_study_trains_once_and_compares_with_native(tmp_path, capsys) -> None:
-    """Sources at N = 3 and 5 (p = N - 1), each rolled out on both bodies; a second call
-    reuses the finished runs instead of training again."""
+    """Sources at N = 3 and 5 (one p for both), each rolled out on both bodies; a second
+    call reuses the finished runs instead of training again."""
     from training import transfer_study
 
     out, cache = tmp_path / "transfer", str(tmp_path / "cache")
-    argv = ["--units", "3,5", "--seeds", "1", "--trials", "20", "--episodes", "3"]
+    argv = ["--units", "3,5", "--seeds", "1", "--trials", "20", "--episodes", "3", "--past", "4"]
     argv += ["--out", str(out), "--cache-dir", cache, "--jobs", "1"]
     assert transfer_study.main(argv) == 0
     first = json.loads((out / "transfer.json").read_text())
@@ -102,14 +102,14 @@ def test_the_transfer_study_trains_once_and_compares_with_native(tmp_path, capsy
         (5, 3),
         (5, 5),
     ]
-    assert {r["past"] for r in first if r["trained_units"] == 5} == {4}
+    assert {(r["past"], r["encoding"]) for r in first} == {(4, "paper")}
     for r in first:
         assert r["greedy_success"] in (0, 1) and 0 <= r["stochastic_success"] <= 1
     table = capsys.readouterr().out
     assert "| 3 | 5 |" in table and "| 5 | 3 |" in table
-    stamp = (out / "N5-s0" / "summary.json").stat().st_mtime_ns
+    stamp = (out / "N5-p4-paper-s0" / "summary.json").stat().st_mtime_ns
     assert transfer_study.main(argv) == 0
-    assert (out / "N5-s0" / "summary.json").stat().st_mtime_ns == stamp  # not retrained
+    assert (out / "N5-p4-paper-s0" / "summary.json").stat().st_mtime_ns == stamp  # reused
     assert json.loads((out / "transfer.json").read_text()) == first  # seeded rollouts
     with pytest.raises(SystemExit) as usage:  # argparse: exit 2, one line
         transfer_study.main(["--seeds", "0"])

@@ -1,18 +1,22 @@
 """Transfer across N, measured: head policies trained at N, rolled out at N - 2, N + 2, N + 4.
 
 For each source body N (default 7, 9, 11, 13, 15) and seed, one run is trained
-natively at p = N - 1 (the memory that makes the observation Markov on its own
-body) with the exact head-angle encoding and the body-scaled goal (the task that is
-fair across N, docs/results.md).  Each finished policy is then rolled out on its
-own body and on every other body of the grid within N - 2..N + 4 by
-:func:`training.transfer.transfer`: one greedy trial and ``--episodes`` Boltzmann
-trials at the learner's temperature.  The native policy of the target body is the
-yardstick: the run trained at M with p = M - 1.  Runs are kept in ``--out`` and
-reused, so a second call only evaluates (and a killed one resumes).
+natively with the body-scaled goal (the task that is fair across N,
+docs/results.md) and one encoding and memory p for every N (default: the paper's
+bins and p = 6, the memory that learns at every N of the study sweep; p = N - 1
+collapses there for N >= 11, because the table doubles with each p).  The
+encoder does not depend on N, so each finished policy indexes the same states on
+every body: it is rolled out on its own body and on every other body of the grid
+within N - 2..N + 4 by :func:`training.transfer.transfer`, one greedy trial and
+``--episodes`` Boltzmann trials at the learner's temperature.  The yardstick is the
+native policy of the target body: the run trained at M with the same encoding and
+p.  Runs are kept in ``--out`` and reused, so a second call only evaluates (and a
+killed one resumes).
 
-    python -m training.transfer_study [--units 7,9,11,13,15] [--seeds 3] [--out runs/transfer]
+    python -m training.transfer_study [--units 7,9,11,13,15] [--past 6] [--encoding paper]
+        [--seeds 3] [--out runs/transfer]
 
-prints the table of docs/results.md#transfer-across-n and writes ``OUT/transfer.json``.
+prints the transfer table of docs/results.md and writes ``OUT/transfer.json``.
 """
 
 from __future__ import annotations
@@ -32,13 +36,15 @@ from training.config import TrainConfig, load_config
 OFFSETS = (-2, 2, 4)
 
 
-def source_config(units: int, seed: int, trials: int) -> TrainConfig:
-    """The native run at ``units``: p = N - 1, exact head angle, body-scaled goal."""
-    base = apply_axes(load_config(None), "exact", "body")
+def source_config(
+    units: int, seed: int, trials: int, past: int = 6, encoding: str = "paper"
+) -> TrainConfig:
+    """The native run at ``units``: the body-scaled goal, ``encoding``'s bins, memory ``past``."""
+    base = apply_axes(load_config(None), encoding, "body")
     return base.replace(
         **{
             "robot.units": units,
-            "encoding.past": units - 1,
+            "encoding.past": past,
             "learning.seed": seed,
             "learning.trials": trials,
         }
@@ -67,6 +73,8 @@ def study(
     out: Path,
     cache_dir: str | None = None,
     jobs: int | None = None,
+    past: int = 6,
+    encoding: str = "paper",
 ) -> list[dict[str, Any]]:
     """One record per (source N, target M, seed): greedy and stochastic success and steps."""
     from training.transfer import transfer
@@ -76,7 +84,10 @@ def study(
         for seed in range(seeds):
             start = time.perf_counter()
             runs[n, seed] = ensure_run(
-                source_config(n, seed, trials), out / f"N{n}-s{seed}", cache_dir, jobs
+                source_config(n, seed, trials, past, encoding),
+                out / f"N{n}-p{past}-{encoding}-s{seed}",
+                cache_dir,
+                jobs,
             )
             print(f"trained N={n} seed={seed} ({time.perf_counter() - start:.0f} s)", flush=True)
     records = []
@@ -90,7 +101,8 @@ def study(
                     "trained_units": n,
                     "units": m,
                     "seed": seed,
-                    "past": n - 1,
+                    "past": past,
+                    "encoding": encoding,
                     "greedy_success": int(result["greedy"]["outcome"] == "success"),
                     "greedy_steps": result["greedy"]["steps"],
                     "stochastic_success": result["stochastic"]["success_rate"],
@@ -107,18 +119,18 @@ def table(records: list[dict[str, Any]]) -> str:
         r["units"]: r for r in _summaries(records) if r["trained_units"] == r["units"]
     }  # fmt: skip
     lines = [
-        "| trained at N (p = N−1) | body M | greedy success | greedy steps (successes) | "
-        "Boltzmann success | Boltzmann steps | native at M: greedy / Boltzmann success |",
+        "| trained at N | body M | greedy success | greedy steps (successes) | "
+        "Boltzmann success | Boltzmann steps (successes) | native at M: greedy / Boltzmann |",
         "|---|---|---|---|---|---|---|",
     ]
     for row in _summaries(records):
         home = native.get(row["units"])
         yardstick = (
-            f"{home['greedy_success']:.2f} / {home['stochastic_success']:.2f}" if home else "—"
+            f"{home['greedy_success']:.0%} / {home['stochastic_success']:.1%}" if home else "—"
         )
         lines.append(
-            f"| {row['trained_units']} | {row['units']} | {row['greedy_success']:.2f} | "
-            f"{_fmt(row['greedy_steps'])} | {row['stochastic_success']:.2f} | "
+            f"| {row['trained_units']} | {row['units']} | {row['greedy_success']:.0%} | "
+            f"{_fmt(row['greedy_steps'])} | {row['stochastic_success']:.1%} | "
             f"{_fmt(row['stochastic_steps'])} | {yardstick} |"
         )
     return "\n".join(lines)
@@ -163,6 +175,8 @@ def _units(text: str) -> list[int]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--units", type=_units, default=[7, 9, 11, 13, 15])
+    parser.add_argument("--past", type=int, default=6, help="memory p of every run (default 6)")
+    parser.add_argument("--encoding", choices=("paper", "exact"), default="paper")
     parser.add_argument("--seeds", type=_positive, default=3)
     parser.add_argument("--trials", type=_positive, default=20_000)
     parser.add_argument("--episodes", type=_positive, default=100)
@@ -174,7 +188,15 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         records = study(
-            args.units, args.seeds, args.trials, args.episodes, args.out, args.cache_dir, args.jobs
+            args.units,
+            args.seeds,
+            args.trials,
+            args.episodes,
+            args.out,
+            args.cache_dir,
+            args.jobs,
+            args.past,
+            args.encoding,
         )
     except SnakeBulletError as exc:
         print(f"transfer_study: {exc}", file=sys.stderr)
