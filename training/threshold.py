@@ -13,7 +13,7 @@ minus its mean over p < N − 1.
 
     python -m training.threshold runs/study/results.csv
 
-prints the effect table that docs/results.md quotes.
+prints the table of docs/results.md#the-answer.
 """
 
 from __future__ import annotations
