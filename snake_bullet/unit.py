@@ -117,6 +117,11 @@ class UnitSpec:
             raise URDFError(
                 f"unit URDF {str(source)!r}: expected a <robot> root element, got <{root.tag}>"
             )
+        joints = root.findall("joint")  # the commonest mistake, found without yourdfpy
+        if len(joints) != 1:
+            raise URDFError(
+                f"unit URDF {str(source)!r}: expected exactly 1 joint, got {len(joints)}"
+            )
         import yourdfpy  # only now: it pulls in trimesh and scipy, about 1 CPU-s
 
         try:
