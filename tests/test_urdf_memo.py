@@ -115,3 +115,22 @@ def test_a_warm_process_never_imports_yourdfpy(cache: Path) -> None:
     cold, warm = run(), run()
     assert cold[1] == "True" and warm[1] == "False"
     assert cold[0] == warm[0]
+
+
+def test_a_unit_without_one_joint_is_refused_before_yourdfpy(tmp_path: Path) -> None:
+    broken = tmp_path / "unit.urdf"
+    broken.write_text("<robot name='x'><link name='a'/></robot>")
+    script = (
+        "import sys\n"
+        "from snake_bullet.unit import UnitSpec\n"
+        "from snake_bullet.errors import URDFError\n"
+        f"try:\n    UnitSpec.from_urdf({str(broken)!r})\n"
+        "except URDFError as exc:\n    print(exc)\n"
+        "print('yourdfpy' in sys.modules)\n"
+    )
+    env = {**os.environ, "SNAKE_BULLET_CACHE": str(tmp_path / "c"), "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
+    )
+    message, imported = done.stdout.strip().splitlines()
+    assert message.endswith("expected exactly 1 joint, got 0") and imported == "False"
