@@ -69,20 +69,25 @@ def sample_pairs(units: int, count: int) -> list:
     return pairs[::step][:count]
 
 
-def ms_per_primitive(units: int, count: int = 16) -> float:
+def _timed_ms(units: int, pairs: list, warm_up: bool) -> float:
+    """Mean ms of ``simulate_primitive`` over ``pairs``, serially, on one fresh world."""
     from snake_bullet.world import World
 
     config = load_config(PAPER, **{"robot.units": units})
-    pairs = sample_pairs(units, count)
     world = World(units, config.robot.spec, config.physics)
     try:
-        simulate_primitive(world, *pairs[0], COAST)  # warm-up
+        if warm_up:
+            simulate_primitive(world, *pairs[0], COAST)
         start = time.perf_counter()
         for p in pairs:
             simulate_primitive(world, *p, COAST)
         return (time.perf_counter() - start) / len(pairs) * 1000
     finally:
         world.close()
+
+
+def ms_per_primitive(units: int, count: int = 16) -> float:
+    return _timed_ms(units, sample_pairs(units, count), warm_up=True)
 
 
 _REF_PAIRS: list = []
@@ -93,17 +98,7 @@ def reference() -> float:
     global _REF_PAIRS
     if not _REF_PAIRS:
         _REF_PAIRS = sample_pairs(9, 24)
-    from snake_bullet.world import World
-
-    config = load_config(PAPER)
-    world = World(9, config.robot.spec, config.physics)
-    try:
-        start = time.perf_counter()
-        for p in _REF_PAIRS:
-            simulate_primitive(world, *p, COAST)
-        return (time.perf_counter() - start) / len(_REF_PAIRS) * 1000
-    finally:
-        world.close()
+    return _timed_ms(9, _REF_PAIRS, warm_up=False)
 
 
 def _train(tree: Path, work: Path, label: str, jobs: int, extra: list[str]) -> tuple[float, str]:
