@@ -135,12 +135,7 @@ class UnitSpec:
 
     @classmethod
     def _from_robot(cls, robot: Any, source: Path) -> UnitSpec:
-        joints = list(robot.joints)
-        if len(joints) != 1:
-            raise URDFError(
-                f"unit URDF {str(source)!r}: expected exactly 1 joint, got {len(joints)}"
-            )
-        joint = joints[0]
+        (joint,) = robot.joints  # exactly one: checked on the XML in _parse
         if joint.type != "revolute" or joint.limit is None:
             raise URDFError(
                 f"unit URDF {str(source)!r}: expected a revolute joint with a <limit>, "
