@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -115,15 +114,14 @@ def study(
 
 def table(records: list[dict[str, Any]]) -> str:
     """Per (trained N, body M), seed means next to the native policy at M."""
-    native = {
-        r["units"]: r for r in _summaries(records) if r["trained_units"] == r["units"]
-    }  # fmt: skip
+    summaries = _summaries(records)
+    native = {r["units"]: r for r in summaries if r["trained_units"] == r["units"]}
     lines = [
         "| trained at N | body M | greedy success | greedy steps (successes) | "
         "Boltzmann success | Boltzmann steps (successes) | native at M: greedy / Boltzmann |",
         "|---|---|---|---|---|---|---|",
     ]
-    for row in _summaries(records):
+    for row in summaries:
         home = native.get(row["units"])
         yardstick = (
             f"{home['greedy_success']:.0%} / {home['stochastic_success']:.1%}" if home else "—"
@@ -137,7 +135,7 @@ def table(records: list[dict[str, Any]]) -> str:
 
 
 def _fmt(value: float | None) -> str:
-    return "—" if value is None or math.isnan(value) else f"{value:.0f}"
+    return "—" if value is None else f"{value:.0f}"
 
 
 def _summaries(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
