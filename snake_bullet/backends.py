@@ -123,7 +123,9 @@ class CachedBackend:
         return None
 
     def save(self) -> None:
-        self.cache.save()
+        """Journal what is new (one fsync): crash-safe already.  Folding the journal into
+        the base rewrites the whole file, so it is left to :meth:`close`."""
+        self.cache.flush()
 
     def close(self) -> None:
         try:
