@@ -50,19 +50,20 @@ WAIT_SECONDS = 300.0
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(
-    spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float, quiet: bool = True
-) -> None:
+def _init_worker(spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float) -> None:
     from snake_bullet.world import World
 
-    if quiet:  # Ctrl-C and SIGTERM are the parent's to handle; it terminates the pool
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Ctrl-C and SIGTERM are the parent's to handle; it terminates the pool.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER["world"] = World(units, spec, physics)
     _WORKER["coast"] = coast
 
 
 def _simulate_chunk(chunk: list[Key]) -> list[Result]:
-    world, coast = _WORKER["world"], _WORKER["coast"]
+    return _simulate_in(_WORKER["world"], _WORKER["coast"], chunk)
+
+
+def _simulate_in(world: Any, coast: float, chunk: list[Key]) -> list[Result]:
     return [(key, simulate_primitive(world, key[0], key[1], coast)) for key in chunk]
 
 
@@ -97,13 +98,16 @@ class Simulator:
         self.spec, self.units, self.physics, self.coast = spec, units, physics, coast
         self.jobs = max(1, int(jobs))
         self.pool: Any = None
-        self._local = False
+        #: One job: this process's own world (not the workers' module global, so several
+        #: one-job simulators, e.g. of other N, can live in one process).
+        self._world: Any = None
 
     def start(self) -> Simulator:
         if self.jobs == 1:
-            if not self._local:
-                _init_worker(self.spec, self.units, self.physics, self.coast, quiet=False)
-                self._local = True
+            if self._world is None:
+                from snake_bullet.world import World
+
+                self._world = World(self.units, self.spec, self.physics)
         elif self.pool is None:
             import multiprocessing
 
@@ -121,7 +125,7 @@ class Simulator:
         chunks = [list(pairs[i : i + chunk_size]) for i in range(0, len(pairs), chunk_size)]
         if self.pool is None:
             for chunk in chunks:
-                yield _simulate_chunk(chunk)
+                yield _simulate_in(self._world, self.coast, chunk)
         else:
             yield from self.pool.imap_unordered(_simulate_chunk, chunks)
 
@@ -130,7 +134,7 @@ class Simulator:
         ``done`` is called (from another thread) when it has finished."""
         self.start()
         if self.pool is None:
-            result = _Done(_simulate_chunk(chunk))
+            result = _Done(_simulate_in(self._world, self.coast, chunk))
             if done is not None:
                 done(None)
             return result
@@ -141,9 +145,9 @@ class Simulator:
             self.pool.terminate()
             self.pool.join()
             self.pool = None
-        if self._local:
-            _WORKER.pop("world").close()
-            self._local = False
+        if self._world is not None:
+            self._world.close()
+            self._world = None
 
     def __enter__(self) -> Simulator:
         return self

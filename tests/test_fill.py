@@ -380,3 +380,30 @@ def test_kill_9_mid_fill_then_the_cache_loads_and_resumes(spec, tmp_path):
     lines = [line for line in err.decode().splitlines() if line.strip()]
     assert lines == ["snake-bullet cache: terminated (SIGTERM)"]
     assert len(_cache(spec, term, units)) > 0
+
+
+def test_one_job_simulators_of_other_bodies_live_side_by_side(spec):
+    """Each one-job simulator owns its world: with a shared module global the second
+    would have replaced the first's (N = 2 pairs simulated on a 3-unit body), and closing
+    one would have removed the other's."""
+    from snake_bullet.fill import Simulator
+    from snake_bullet.primitives import DEFAULT_VALIDITY, simulate_primitive
+    from snake_bullet.world import World
+
+    physics = PhysicsConfig()
+    coast = DEFAULT_VALIDITY.coast_duration
+    pairs = {n: reachable_pairs(ShapeGraph((0,) * n, ACTIONS, LIMIT))[:2] for n in (2, 3)}
+    two = Simulator(spec, 2, physics, 1, coast).start()
+    three = Simulator(spec, 3, physics, 1, coast).start()
+    try:
+        for n, sim in ((2, two), (3, three)):
+            with World(n, spec, physics) as world:
+                expected = [(k, simulate_primitive(world, *k, coast)) for k in pairs[n]]
+            assert [r for chunk in sim.map(pairs[n]) for r in chunk] == expected
+        three.close()
+        assert two.submit(pairs[2][:1]).get() == [
+            r for chunk in two.map(pairs[2][:1]) for r in chunk
+        ]
+    finally:
+        two.close()
+        three.close()
