@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
+from snake_bullet.feasibility import count_pairs
 from snake_bullet.physics import PhysicsConfig
 from snake_bullet.primitives import (
     Key,
@@ -263,7 +264,6 @@ class OnDemand:
         jobs: int = 1,
         lookahead: int | None = None,
         progress: bool = True,
-        total: int | None = None,
     ) -> None:
         self.cache, self.graph = cache, graph
         self.jobs = max(1, int(jobs))
@@ -275,7 +275,11 @@ class OnDemand:
         self.inflight: dict[Key, Any] = {}
         self.pending: deque[Key] = deque()
         self.simulated = 0
-        self.progress, self.total = progress, total
+        self.progress = progress
+        #: The bar's worst case: every mirror couple (half the reachable pairs from a
+        #: straight start, whose reachable set is mirror-symmetric); unknown otherwise.
+        pairs = count_pairs(graph.states[graph.root].angles, graph.actions, graph.limit_deg)
+        self.total = None if pairs is None else pairs // 2
         self._bar: Any = None
         self._lock = threading.RLock()  # re-entered when a one-job pool finishes at once
         self._running = 0

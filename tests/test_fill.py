@@ -407,3 +407,17 @@ def test_one_job_simulators_of_other_bodies_live_side_by_side(spec):
     finally:
         two.close()
         three.close()
+
+
+@pytest.mark.parametrize("units", [2, 4])
+def test_on_demand_progress_counts_against_every_mirror_couple(spec, tmp_path, units):
+    """The on-demand bar's total (its ETA's worst case) is the number of couples."""
+    cache = PrimitiveCache(spec, units, PhysicsConfig(), tmp_path)
+    straight = ShapeGraph((0,) * units, ACTIONS, LIMIT)
+    bent = ShapeGraph((5,) + (0,) * (units - 1), ACTIONS, LIMIT)
+    try:
+        couples = len(canonical_pairs(reachable_pairs(straight)))
+        assert OnDemand(cache, straight, jobs=1, progress=False).total == couples
+        assert OnDemand(cache, bent, jobs=1, progress=False).total is None
+    finally:
+        cache.close()
