@@ -333,8 +333,7 @@ def prefill(
         try:
             simulated[n] = fill.prefill(
                 cache, make_graph(config_n), jobs, progress, desc=f"prefill N={n}"
-            )
-            cache.save()
+            )  # which also folds the journal into the base
         finally:
             cache.close()
     return simulated
