@@ -312,9 +312,13 @@ def prefill(
     lacks; returns how many per N.  Larger N fill on demand in the cells.  A no-op for
     the ``full`` backend."""
     from snake_bullet import fill
-    from snake_bullet.feasibility import count_pairs
     from snake_bullet.primitives import PrimitiveCache
-    from training.task import PREFILL_MAX_PAIRS, make_graph, reachable_pairs_to_prefill
+    from training.task import (
+        PREFILL_MAX_PAIRS,
+        make_graph,
+        reachable_pair_count,
+        reachable_pairs_to_prefill,
+    )
 
     if config.backend != "cached":
         return {}
@@ -322,8 +326,7 @@ def prefill(
     for n in sorted(set(units)):
         config_n = config.replace(**{"robot.units": n})
         if reachable_pairs_to_prefill(config_n) is None:
-            task = config_n.task
-            pairs = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
+            pairs = reachable_pair_count(config_n)
             notify(
                 f"prefill: N={n} has {'an uncounted number of' if pairs is None else f'{pairs:,}'}"
                 f" reachable pairs (prefill limit {PREFILL_MAX_PAIRS:,}); its cells fill on demand"

@@ -48,18 +48,6 @@ def check_cell_count(*axis_sizes: int) -> int:
     return count
 
 
-def primitives_needed(config: TrainConfig) -> int | None:
-    """Reachable ``(shape, target)`` pairs of this N from the straight start, counted
-    without expanding the graph (:func:`snake_bullet.propagation.count_reachable`);
-    ``None`` for another start (not counted in advance)."""
-    from snake_bullet.propagation import count_reachable
-
-    task, units = config.task, config.robot.units
-    if any(task.shape(units)):
-        return None
-    return count_reachable(units, task.actions_deg, task.joint_limit_deg)[1]
-
-
 def fill_seconds(units: int, pairs: int) -> float:
     """CPU seconds to simulate ``pairs`` reachable pairs of N = ``units`` (mirror symmetry
     simulates about half): ``SECONDS_PER_PAIR_PER_UNIT * N`` each, a fit to the measured
@@ -86,13 +74,15 @@ def _memory_bytes() -> int | None:
 
 def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str, Any]:
     """Estimate the grid's cost; raise a one-line :class:`ConfigError` if it cannot run."""
+    from training.task import reachable_pair_count
+
     check_cell_count(len(cells))
     configs = [cell.config(base) for cell in cells]
     primitives: dict[int, int | None] = {}
     for config in configs:
         units = config.robot.units
         if units not in primitives and config.backend == "cached":
-            primitives[units] = needed = primitives_needed(config)
+            primitives[units] = needed = reachable_pair_count(config)
             if needed is not None and needed // 2 > MAX_PRIMITIVES:
                 hours = fill_seconds(units, needed) / 3600
                 raise ConfigError(

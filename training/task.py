@@ -65,14 +65,20 @@ def backend_for(
 PREFILL_MAX_PAIRS = 20_000
 
 
-def reachable_pairs_to_prefill(config: TrainConfig) -> int | None:
-    """The reachable pair count when a cached-backend ``config`` should prefill, else ``None``."""
+def reachable_pair_count(config: TrainConfig) -> int | None:
+    """Reachable ``(shape, target)`` pairs of the config's body and task, in closed form
+    from a straight start (:func:`snake_bullet.feasibility.count_pairs`), else ``None``."""
     from snake_bullet.feasibility import count_pairs
 
+    task, units = config.task, config.robot.units
+    return count_pairs(task.shape(units), task.actions_deg, task.joint_limit_deg)
+
+
+def reachable_pairs_to_prefill(config: TrainConfig) -> int | None:
+    """The reachable pair count when a cached-backend ``config`` should prefill, else ``None``."""
     if config.backend != "cached":
         return None
-    task, units = config.task, config.robot.units
-    pairs = count_pairs(task.shape(units), task.actions_deg, task.joint_limit_deg)
+    pairs = reachable_pair_count(config)
     return pairs if pairs is not None and pairs <= PREFILL_MAX_PAIRS else None
 
 
