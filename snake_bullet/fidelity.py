@@ -15,7 +15,7 @@ import numpy as np
 
 from snake_bullet.backends import Backend, FullBackend
 from snake_bullet.physics import PhysicsConfig
-from snake_bullet.poses import Pose, compose
+from snake_bullet.poses import Pose, compose, wrap_angle
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.unit import UnitSpec
 
@@ -66,5 +66,5 @@ def composition_error(
         pose = compose(pose, backend.transition(node, action))
         node = graph.successors(node)[action]
         worst_pos = max(worst_pos, math.hypot(x - pose[0], y - pose[1]))
-        worst_yaw = max(worst_yaw, abs(math.remainder(yaw - pose[2], 2 * math.pi)))
+        worst_yaw = max(worst_yaw, abs(wrap_angle(yaw - pose[2])))
     return worst_pos, math.degrees(worst_yaw)
