@@ -84,7 +84,9 @@ class World(ClientOwner):
         )
         self.plane = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
         with quiet_stdout():
-            self.body = client.loadURDF(str(self._urdf_path), [0.0, 0.0, self.spec.radius])
+            self.body = client.loadURDF(
+                str(self._urdf_path), [0.0, 0.0, self.spec.radius], flags=self._load_flags
+            )
         self._joints = list(range(client.getNumJoints(self.body)))
         if len(self._joints) != self.units:
             raise ConfigError(expected("loaded joint count", str(self.units), len(self._joints)))
@@ -99,6 +101,10 @@ class World(ClientOwner):
         self._motor = client.setJointMotorControlArray
 
     _kind = "World"
+    #: Visual shapes never touch the dynamics (primitives are bit-identical with and
+    #: without them: tests/test_world.py) and are ~40% of a reload at N = 15, paid once
+    #: per primitive; render.py loads its own body to draw.
+    _load_flags = pybullet.URDF_IGNORE_VISUAL_SHAPES
 
     def _release(self) -> None:
         tmp = getattr(self, "_tmp", None)

@@ -147,3 +147,26 @@ def test_bouncing_gait_stays_within_the_limit():
     assert bouncing_gait(40) == BOUNCING_GAIT_40
     plan = plan_targets(9, bouncing_gait(100))
     assert max(abs(a) for targets in plan for a in targets) == 25
+
+
+class _WorldWithVisuals(World):
+    """The body as loaded before visual shapes were skipped."""
+
+    _load_flags = 0
+
+
+@pytest.mark.parametrize("units", [3, 9])
+def test_skipping_visual_shapes_leaves_every_primitive_bit_identical(units):
+    from snake_bullet.primitives import simulate_primitive
+
+    zigzag = tuple(5 * (-1) ** i for i in range(units))
+    pairs = [((0,) * units, (5,) + (0,) * (units - 1)), (zigzag, (0, *zigzag[:-1]))]
+    with World(units) as lean, _WorldWithVisuals(units) as full:
+        # Without the URDF visuals PyBullet draws the collision shapes in plain white.
+        head_colour = (0.9, 0.4, 0.1, 1.0)
+        assert lean.client.getVisualShapeData(lean.body)[0][7] == (1.0, 1.0, 1.0, 1.0)
+        assert full.client.getVisualShapeData(full.body)[0][7] == pytest.approx(head_colour)
+        for shape, target in pairs:
+            assert simulate_primitive(lean, shape, target, 0.1) == simulate_primitive(
+                full, shape, target, 0.1
+            )
