@@ -145,8 +145,9 @@ def part_scaling(
     print(f"## on-demand scaling ({trials:,}-trial paper-like runs, p = 8, --jobs {jobs}, "
           f"budget {budget:.0f} s per N)")  # fmt: skip
     print("| N | ms / primitive | ref ms | reachable pairs | trials done | pairs reached | "
-          "reached / reachable | pairs simulated | wall s | wall / ref ms |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "reached / reachable | couples reached | pairs simulated | unused guesses | wall s | "
+          "wall / ref ms |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in units_list:
         ref = reference()
         ms = ms_per_primitive(n)
@@ -171,6 +172,7 @@ def part_scaling(
                             break
                     backend = trainer.backend
                     reached = len(backend.memo)  # type: ignore[attr-defined]
+                    couples = len(reached_couples(backend))
                     simulated = backend.primitives_simulated
                     done = len(trainer.history)
             except Exception as exc:  # e.g. the validity guard at this N
@@ -178,8 +180,22 @@ def part_scaling(
                 continue
             wall = time.perf_counter() - start
         print(f"| {n} | {ms:.1f} | {ref:.1f} | {total:,} | {done:,}{note} | {reached:,} | "
-              f"{reached / total:.1%} | {simulated:,} | {wall:.0f} | {wall / ref * 1000:.0f} |",
+              f"{reached / total:.1%} | {couples:,} | {simulated:,} | {simulated - couples:,} | "
+              f"{wall:.0f} | {wall / ref * 1000:.0f} |",
               flush=True)  # fmt: skip
+
+
+def reached_couples(backend: object) -> set:
+    """The mirror couples (one simulation each) of the pairs a cached backend reached."""
+    from snake_bullet.primitives import canonical_pair
+
+    graph, actions = backend.graph, len(backend.graph.actions)  # type: ignore[attr-defined]
+    couples = set()
+    for key in backend.memo:  # type: ignore[attr-defined]
+        node, action = divmod(key, actions)
+        pair = (graph.states[node].angles, graph.states[graph.successors(node)[action]].angles)
+        couples.add(canonical_pair(pair)[0])
+    return couples
 
 
 def main() -> None:
