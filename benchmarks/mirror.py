@@ -2,7 +2,7 @@
 
 The body and the friction law are symmetric under y → −y, so the cache simulates one
 member of each mirror couple and derives the other as ``(dx, −dy, −dyaw)``
-(:func:`snake_bullet.primitives.mirror_value`).  This script simulates *both* members of
+(:func:`snake_bullet.motion_primitive.mirror_value`).  This script simulates *both* members of
 every couple reachable at N = ``--units`` (default 9: 4,108 pairs) and prints the worst
 difference between the derived and the simulated value, per column, and the worst coast
 drift and turn over all pairs (the validity criterion on the whole reachable set).

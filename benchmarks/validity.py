@@ -6,7 +6,7 @@ and prints one Markdown row: the solver iterations used, the reachable pairs, th
 checked (all canonical pairs up to ``--all-up-to``, else ``--sample`` pairs from a random
 walk that restarts from straight with probability 0.02 per step, as training trials
 do), the worst coast drift and turn against the bounds of
-:class:`snake_bullet.primitives.Validity`, the worst residual link speed, and the CPU ms
+:class:`snake_bullet.motion_primitive.Validity`, the worst residual link speed, and the CPU ms
 per primitive (coast included).  With ``--fixed-iterations`` it reruns the same pairs
 with the old fixed count (``solver_iterations_per_unit = 0``) for comparison.
 

@@ -184,7 +184,15 @@ class PhysicsConfig:
     def iterations_for(self, units: int) -> int:
         """Solver iterations per substep for a body of ``units`` units."""
         extra = max(0, units - SOLVER_BASE_UNITS) * self.solver_iterations_per_unit
-        return self.solver_iterations + extra
+        total = self.solver_iterations + extra
+        if total > MAX_SOLVER_ITERATIONS:
+            raise ConfigError(
+                f"a body of {units} units needs {total} solver iterations per substep "
+                f"(solver_iterations {self.solver_iterations} + "
+                f"{self.solver_iterations_per_unit} per unit beyond {SOLVER_BASE_UNITS}), "
+                f"more than the {MAX_SOLVER_ITERATIONS} that keep a step bounded work"
+            )
+        return total
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

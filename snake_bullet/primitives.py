@@ -11,19 +11,13 @@ files (a checked base plus an append-only journal) are
 :mod:`snake_bullet.cache_store`'s job; simulating many pairs (pools, on demand,
 the prefill) is :mod:`snake_bullet.fill`'s.
 
-Validity comes from the error, not from a speed (:class:`Validity`): after the step the
-joints keep holding for a short coast, and the head's drift over it, in position and
-heading, is the part of the motion that a primitive started from rest would miss.  A
+What a primitive is (its simulation, its validity criterion, its mirror image) lives in
+:mod:`snake_bullet.motion_primitive`, which is hashed into the key; this module's
+bookkeeping is not, so editing how the memo is kept never discards a filled cache.  A
 pair whose drift exceeds the bounds is refused, whether it was just simulated or read
 from disk; the bounds are part of the key.  ``native`` friction is refused outright:
 its friction directions depend on the world heading (docs/physics.md, table R), so a
 displacement measured at one heading is wrong at another.
-
-Mirror symmetry: the body and the friction law are symmetric under y → −y, so the
-pair ``(−shape, −target)`` moves by ``(dx, −dy, −dyaw)``.  Only the canonical member of
-each mirror couple (:func:`canonical_pair`) is simulated and stored; the other is
-derived.  :func:`canonical_pairs` turns a list of reachable pairs into the pairs a fill
-must simulate (``benchmarks/mirror.py`` checks the derivation on every N = 9 pair).
 
 The key (:func:`physics_key`) covers the URDF, the physics, the validity bounds, the
 source text of the simulation modules (:data:`SIMULATION_SOURCES`) and the PyBullet
@@ -37,8 +31,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Iterable
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -47,18 +40,52 @@ from snake_bullet.cache_store import CacheStore
 from snake_bullet.errors import CacheError
 from snake_bullet.generator import urdf_text
 from snake_bullet.io import default_cache_dir
-from snake_bullet.physics import PhysicsConfig, require_positive
-from snake_bullet.poses import Pose, relative
+from snake_bullet.motion_primitive import (
+    COLUMNS,
+    DEFAULT_VALIDITY,
+    PROTOCOL,
+    Key,
+    Shape,
+    Validity,
+    Value,
+    canonical_pair,
+    canonical_pairs,
+    mirror_pair,
+    mirror_value,
+    simulate_primitive,
+)
+from snake_bullet.physics import PhysicsConfig
+from snake_bullet.poses import Pose
 from snake_bullet.unit import UnitSpec
+
+__all__ = [  # the memo's API, with what a primitive is re-exported for its callers
+    "CACHE_FRICTION",
+    "COLUMNS",
+    "DEFAULT_VALIDITY",
+    "FORMAT",
+    "PROTOCOL",
+    "SIMULATION_SOURCES",
+    "VERSION",
+    "Key",
+    "PrimitiveCache",
+    "Shape",
+    "Validity",
+    "Value",
+    "cache_file",
+    "canonical_pair",
+    "canonical_pairs",
+    "mirror_pair",
+    "mirror_value",
+    "physics_key",
+    "pybullet_version",
+    "simulate_primitive",
+    "simulation_source",
+]
 
 FORMAT = "primitives"
 VERSION = 2
-#: Bump when the simulation of a primitive changes in a way the hash cannot see.
-PROTOCOL = "reset-settle-cosine-coast-v2"
 #: The one friction model whose primitives are exact (rotation invariant).
 CACHE_FRICTION = "coulomb"
-#: Columns of a stored value: the displacement, then the validity measurements.
-COLUMNS = ("dx", "dy", "dyaw", "residual_speed", "drift", "turn")
 
 _PACKAGE = Path(__file__).resolve().parent
 #: Every module whose code changes what a primitive is.  The URDF text is hashed as
@@ -68,49 +95,13 @@ SIMULATION_SOURCES: tuple[Path, ...] = tuple(
     for name in (
         "client",
         "friction",
+        "motion_primitive",
         "physics",
         "poses",
-        "primitives",
         "trajectory",
         "world",
     )
 )
-
-Shape = tuple[int, ...]
-Key = tuple[Shape, Shape]
-#: ``(dx, dy, dyaw, residual speed m/s, drift m, turn rad)``
-Value = tuple[float, float, float, float, float, float]
-
-
-@dataclass(frozen=True)
-class Validity:
-    """When a simulated step counts as a rigid-motion primitive.
-
-    After the step the joints hold their targets for ``coast_duration``; the head must
-    then have moved by at most ``max_drift`` and turned by at most ``max_turn``.  That
-    drift is what the next step, started from rest in the cache, would not see.  Added
-    up with one sign over 100 steps, the defaults bound the composition error by
-    100 × 2.5e-5 m = 2.5 mm plus 100 × 2.5e-5 rad (0.14°) of heading acting over the
-    net travel D, 2.5e-3 × D: within the 1 cm / 1° fidelity target for D ≤ 3 m
-    (100 random actions travel 1.5-2.2 m; docs/cache.md).
-    """
-
-    coast_duration: float = 0.1  # s
-    max_drift: float = 2.5e-5  # m
-    max_turn: float = 2.5e-5  # rad
-
-    def __post_init__(self) -> None:
-        for name in ("coast_duration", "max_drift", "max_turn"):
-            require_positive(f"validity.{name}", getattr(self, name))
-
-    def accepts(self, value: Value) -> bool:
-        return value[4] <= self.max_drift and value[5] <= self.max_turn
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-DEFAULT_VALIDITY = Validity()
 
 
 def simulation_source() -> str:
@@ -142,52 +133,6 @@ def physics_key(
         sort_keys=True,
     )
     return hashlib.sha256(payload.encode()).hexdigest()
-
-
-# -- mirror symmetry --------------------------------------------------------------------
-def mirror_pair(key: Key) -> Key:
-    """The mirror image of a step: every joint angle negated."""
-    shape, target = key
-    return tuple(-a for a in shape), tuple(-a for a in target)
-
-
-def canonical_pair(key: Key) -> tuple[Key, bool]:
-    """The member of ``key``'s mirror couple that is simulated, and whether ``key`` is
-    its mirror image (so its value is :func:`mirror_value` of the canonical one).
-
-    The canonical member is the lexicographically larger one, so a straight start's
-    first ``+`` step is canonical.  Only an all-zero pair (possible with a 0 action) is
-    its own mirror; it is canonical.
-    """
-    image = mirror_pair(key)
-    return (key, False) if key >= image else (image, True)
-
-
-def canonical_pairs(pairs: Iterable[Key]) -> list[Key]:
-    """The distinct canonical pairs that cover ``pairs``: what a fill must simulate."""
-    return sorted({canonical_pair(k)[0] for k in pairs})
-
-
-def mirror_value(value: Value) -> Value:
-    """The value of the mirrored pair: y and yaw change sign, magnitudes do not."""
-    dx, dy, dyaw, residual, drift, turn = value
-    return dx, -dy, -dyaw, residual, drift, turn
-
-
-def simulate_primitive(
-    world: Any, shape: Sequence[int], target: Sequence[int], coast_duration: float
-) -> Value:
-    """One step from rest in ``shape`` to ``target``, then a coast that measures how
-    far the body still drifts: ``(dx, dy, dyaw, residual speed, drift, turn)``."""
-    world.reset((0.0, 0.0, 0.0), shape)
-    before = world.head_pose()
-    world.step(target)
-    after = world.head_pose()
-    residual = world.max_link_speed()
-    world.hold(coast_duration)
-    cx, cy, cyaw = relative(after, world.head_pose())
-    dx, dy, dyaw = relative(before, after)
-    return dx, dy, dyaw, residual, math.hypot(cx, cy), abs(cyaw)
 
 
 def cache_file(directory: Path, units: int, key: str) -> Path:
@@ -309,7 +254,7 @@ class PrimitiveCache:
         else:
             self._check(key, value)
         if mirrored:
-            return value[0], -value[1], -value[2]
+            value = mirror_value(value)
         return value[0], value[1], value[2]
 
     def missing(self, pairs: Iterable[Key]) -> list[Key]:

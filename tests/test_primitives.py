@@ -19,7 +19,7 @@ from snake_bullet.backends import CachedBackend, FullBackend, make_backend, reac
 from snake_bullet.errors import CacheError, ConfigError
 from snake_bullet.fill import fill
 from snake_bullet.io import write_checked_arrays
-from snake_bullet.physics import PhysicsConfig
+from snake_bullet.physics import MAX_SOLVER_ITERATIONS, PhysicsConfig
 from snake_bullet.poses import compose
 from snake_bullet.primitives import (
     DEFAULT_VALIDITY,
@@ -161,11 +161,20 @@ def test_solver_iterations_grow_beyond_nine_units(units, iterations):
     assert engine["numSolverIterations"] == iterations
 
 
+def test_solver_iterations_beyond_the_bound_are_refused():
+    """58 units need 20 + 49 * 20 = 1,000 iterations (the bound); 59 would need 1,020."""
+    assert PHYSICS.iterations_for(58) == MAX_SOLVER_ITERATIONS
+    with pytest.raises(ConfigError, match="59 units needs 1020 solver iterations"):
+        PHYSICS.iterations_for(59)
+
+
 def test_every_simulation_module_is_hashed():
     """A new module on the simulation path must be added to SIMULATION_SOURCES."""
     names = {path.name for path in primitives.SIMULATION_SOURCES}
-    assert {"friction.py", "world.py", "trajectory.py", "primitives.py", "physics.py"} <= names
-    assert {"client.py", "poses.py"} <= names
+    assert {"friction.py", "world.py", "trajectory.py", "motion_primitive.py"} <= names
+    assert {"client.py", "poses.py", "physics.py"} <= names
+    # The memo's bookkeeping is not hashed: editing it must not discard filled caches.
+    assert "primitives.py" not in names
     assert all(path.is_file() for path in primitives.SIMULATION_SOURCES)
 
 
