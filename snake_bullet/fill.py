@@ -61,11 +61,17 @@ def _init_worker(spec: UnitSpec, units: int, physics: PhysicsConfig, coast: floa
 
 
 def _simulate_chunk(chunk: list[Key]) -> list[Result]:
-    return _simulate_in(_WORKER["world"], _WORKER["coast"], chunk)
+    return simulate_in(_WORKER["world"], _WORKER["coast"], chunk)
 
 
-def _simulate_in(world: Any, coast: float, chunk: list[Key]) -> list[Result]:
+def simulate_in(world: Any, coast: float, chunk: Sequence[Key]) -> list[Result]:
+    """The primitives of ``chunk``, in order, in ``world`` (any executor's inner loop)."""
     return [(key, simulate_primitive(world, key[0], key[1], coast)) for key in chunk]
+
+
+def chunked(pairs: Sequence[Key], size: int) -> list[list[Key]]:
+    """``pairs`` cut into consecutive lists of ``size`` (the last may be shorter)."""
+    return [list(pairs[i : i + size]) for i in range(0, len(pairs), size)]
 
 
 class Terminated(KeyboardInterrupt):
@@ -123,10 +129,10 @@ class Simulator:
     def map(self, pairs: Sequence[Key], chunk_size: int = 16) -> Iterator[list[Result]]:
         """Results chunk by chunk as they finish (any order for several jobs)."""
         self.start()
-        chunks = [list(pairs[i : i + chunk_size]) for i in range(0, len(pairs), chunk_size)]
+        chunks = chunked(pairs, chunk_size)
         if self.pool is None:
             for chunk in chunks:
-                yield _simulate_in(self._world, self.coast, chunk)
+                yield simulate_in(self._world, self.coast, chunk)
         else:
             yield from self.pool.imap_unordered(_simulate_chunk, chunks)
 
@@ -135,7 +141,7 @@ class Simulator:
         ``done`` is called (from another thread) when it has finished."""
         self.start()
         if self.pool is None:
-            result = _Done(_simulate_in(self._world, self.coast, chunk))
+            result = _Done(simulate_in(self._world, self.coast, chunk))
             if done is not None:
                 done(None)
             return result

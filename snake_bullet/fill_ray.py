@@ -17,9 +17,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from snake_bullet.errors import ConfigError
-from snake_bullet.fill import Result, progress_bar, sigterm_as_interrupt
+from snake_bullet.fill import Result, chunked, progress_bar, sigterm_as_interrupt, simulate_in
 from snake_bullet.physics import PhysicsConfig
-from snake_bullet.primitives import Key, PrimitiveCache, canonical_pairs, simulate_primitive
+from snake_bullet.primitives import Key, PrimitiveCache, canonical_pairs
 from snake_bullet.unit import UnitSpec
 
 
@@ -43,13 +43,9 @@ def simulate_shard(
 
     world = World(units, spec, physics)
     try:
-        return [(key, simulate_primitive(world, key[0], key[1], coast)) for key in shard]
+        return simulate_in(world, coast, shard)
     finally:
         world.close()
-
-
-def shards(todo: Sequence[Key], shard_size: int) -> list[list[Key]]:
-    return [list(todo[i : i + shard_size]) for i in range(0, len(todo), shard_size)]
 
 
 def ray_fill(
@@ -91,7 +87,7 @@ def ray_fill(
             ) as bar,
         ):
             args = (cache.spec, cache.units, cache.physics, cache.validity.coast_duration)
-            waiting = [task.remote(*args, s) for s in shards(todo, shard_size)]
+            waiting = [task.remote(*args, s) for s in chunked(todo, shard_size)]
             while waiting:
                 ready, waiting = ray.wait(waiting, num_returns=1)
                 results = ray.get(ready[0])

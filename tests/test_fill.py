@@ -281,7 +281,8 @@ def test_ray_fill_is_byte_identical_to_a_local_fill_and_resumes_by_shard(spec, t
     """Mutations caught: an unsorted compaction (order of arrival in the file), or a resume
     that re-simulates journaled shards."""
     ray = pytest.importorskip("ray", reason="ray is optional: pip install 'snake-bullet[ray]'")
-    from snake_bullet.fill_ray import ray_fill, shards
+    from snake_bullet.fill import chunked
+    from snake_bullet.fill_ray import ray_fill
 
     units = 2
     pairs = _pairs(units)
@@ -292,7 +293,7 @@ def test_ray_fill_is_byte_identical_to_a_local_fill_and_resumes_by_shard(spec, t
 
     remote = _cache(spec, tmp_path / "ray", units)
     todo = canonical_pairs(pairs)
-    fill(remote, shards(todo, 8)[0], jobs=1)
+    fill(remote, chunked(todo, 8)[0], jobs=1)
     remote.close()  # a driver killed after its first shard: that shard is journaled
     resumed = _cache(spec, tmp_path / "ray", units)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
