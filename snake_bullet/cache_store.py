@@ -129,11 +129,7 @@ class CacheStore:
             if not quiet:
                 self.notify(f"primitive cache {self.path} is corrupted ({exc}); rebuilding it")
             return {}, False
-        entries = {
-            (tuple(s), tuple(t)): tuple(v)
-            for s, t, v in zip(shapes.tolist(), targets.tolist(), values.tolist(), strict=True)
-        }
-        return entries, True
+        return _entries(shapes, targets, values), True
 
     def _read_journal(self, repair: bool, quiet: bool = False) -> dict[Key, Value]:
         """Journal records from the last offset (caller holds the lock)."""
@@ -166,15 +162,7 @@ class CacheStore:
 
     def _decode(self, data: bytes) -> dict[Key, Value]:
         records = np.frombuffer(data, dtype=self._dtype)
-        return {
-            (tuple(s), tuple(t)): tuple(v)
-            for s, t, v in zip(
-                records["shape"].tolist(),
-                records["target"].tolist(),
-                records["value"].tolist(),
-                strict=True,
-            )
-        }
+        return _entries(records["shape"], records["target"], records["value"])
 
     # -- writing ------------------------------------------------------------------------
     def append(self, items: Iterable[tuple[Key, Value]]) -> None:
@@ -227,3 +215,11 @@ class CacheStore:
                 create_journal(self.journal_path, self.header)
                 self._offset = len(self.header)
         return merged
+
+
+def _entries(shapes: np.ndarray, targets: np.ndarray, values: np.ndarray) -> dict[Key, Value]:
+    """Row-aligned arrays (base file or journal records) as ``{(shape, target): value}``."""
+    return {
+        (tuple(s), tuple(t)): tuple(v)
+        for s, t, v in zip(shapes.tolist(), targets.tolist(), values.tolist(), strict=True)
+    }
