@@ -37,8 +37,9 @@ def count_pairs(initial: Sequence[int], actions: Sequence[int], limit_deg: int) 
 
 
 def estimated_seconds(pairs: int, units: int, jobs: int) -> float:
-    """Wall time to simulate ``pairs`` reachable pairs with ``jobs`` workers, from the
-    model; mirror symmetry simulates half of them."""
+    """Wall time to simulate ``pairs`` reachable pairs with ``jobs`` workers (CPU time for
+    one job), from the model; mirror symmetry simulates half of them.  The one cost
+    model of a fill: ``cache fill`` refusals and the sweep's cost check both use it."""
     ms = MS_AT_9 * GROWTH_PER_UNIT ** max(0, units - 9)
     return pairs / 2 * ms / 1000.0 / max(1, jobs)
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from snake_bullet.errors import ConfigError
+from snake_bullet.feasibility import MS_AT_9
 from training.aliasing import aliasing_counts
 from training.cli import main
 from training.config import load_config
@@ -144,7 +145,9 @@ def test_cost_estimate_of_a_grid() -> None:
     assert est["max_agent_steps"] == 4 * 100 * 400
     # reachable (shape, target) pairs from straight: N = 7 -> 1100, N = 9 -> 4108
     assert est["primitives_per_n"] == {7: 1100, 9: 4108}
-    assert est["cold_fill_cpu_hours"] == pytest.approx((1100 * 7 + 4108 * 9) * 0.0045 / 3600)
+    # The one fill cost model (snake_bullet.feasibility): N <= 9 costs MS_AT_9 per
+    # primitive, one primitive per mirror couple.
+    assert est["cold_fill_cpu_hours"] == pytest.approx((1100 + 4108) / 2 * MS_AT_9 / 1000 / 3600)
 
 
 def test_study_figures_per_encoding_and_goal(study, tmp_path: Path) -> None:

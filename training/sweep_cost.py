@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from typing import Any, Protocol
 
 from snake_bullet.errors import ConfigError
+from snake_bullet.feasibility import estimated_seconds
 from training.config import TrainConfig
 from training.encoding import StateEncoder
 
@@ -30,7 +31,6 @@ MAX_PRIMITIVES = 500_000
 MAX_AGENT_STEPS = 10**12
 #: Bytes per sparse Q entry (dict slot, int key, float value), as ``QTable.memory_bytes``.
 SPARSE_ENTRY_BYTES = 100
-SECONDS_PER_PAIR_PER_UNIT = 0.0045
 
 
 class _Cell(Protocol):
@@ -46,13 +46,6 @@ def check_cell_count(*axis_sizes: int) -> int:
             f"{MAX_CELLS:,} a sweep plans; split it"
         )
     return count
-
-
-def fill_seconds(units: int, pairs: int) -> float:
-    """CPU seconds to simulate ``pairs`` reachable pairs of N = ``units`` (mirror symmetry
-    simulates about half): ``SECONDS_PER_PAIR_PER_UNIT * N`` each, a fit to the measured
-    cost per pair in docs/cache.md (18 ms at N = 9, 68 ms at N = 15) within 2x."""
-    return pairs * SECONDS_PER_PAIR_PER_UNIT * units
 
 
 def qtable_bytes(config: TrainConfig) -> int:
@@ -84,7 +77,7 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
         if units not in primitives and config.backend == "cached":
             primitives[units] = needed = reachable_pair_count(config)
             if needed is not None and needed // 2 > MAX_PRIMITIVES:
-                hours = fill_seconds(units, needed) / 3600
+                hours = estimated_seconds(needed, units, jobs=1) / 3600
                 raise ConfigError(
                     f"sweep N={units}: a cold primitive cache needs about {needed // 2:.2g} "
                     f"simulated steps ({needed:,} reachable (shape, target) pairs, mirror "
@@ -108,7 +101,7 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
             f"sweep grid: up to {steps:.2g} agent steps (trials x step cap over "
             f"{len(cells):,} cells), more than {MAX_AGENT_STEPS:.0e}; use fewer cells or trials"
         )
-    fill = sum(fill_seconds(n, p) for n, p in primitives.items() if p is not None)
+    fill = sum(estimated_seconds(p, n, jobs=1) for n, p in primitives.items() if p is not None)
     return {
         "cells": len(cells),
         "max_agent_steps": steps,
