@@ -8,7 +8,9 @@ walk that restarts from straight with probability 0.02 per step, as training tri
 do), the worst coast drift and turn against the bounds of
 :class:`snake_bullet.motion_primitive.Validity`, the worst residual link speed, and the CPU ms
 per primitive (coast included).  With ``--fixed-iterations`` it reruns the same pairs
-with the old fixed count (``solver_iterations_per_unit = 0``) for comparison.
+with the old fixed count (``solver_iterations_per_unit = 0``) for comparison; with
+``--iterations-per-unit K`` the whole table uses K extra iterations per unit instead of
+the default (is a cheaper rule still valid?).
 
 A reference workload is timed in the same run (a 200-step ``--backend full`` rollout at
 N = 9), because this machine's speed drifts 2-3x: compare ratios, not milliseconds.
@@ -16,6 +18,7 @@ N = 9), because this machine's speed drifts 2-3x: compare ratios, not millisecon
 Usage::
 
     python benchmarks/validity.py [--units 2 3 ... 15] [--sample 120] [--fixed-iterations]
+        [--iterations-per-unit K]
 """
 
 from __future__ import annotations
@@ -89,8 +92,15 @@ def main() -> None:
     parser.add_argument("--sample", type=int, default=120)
     parser.add_argument("--all-up-to", type=int, default=5)
     parser.add_argument("--fixed-iterations", action="store_true")
+    parser.add_argument(
+        "--iterations-per-unit",
+        type=int,
+        help="solver_iterations_per_unit to check instead of the default (a cheaper rule?)",
+    )
     args = parser.parse_args()
     physics = PhysicsConfig()
+    if args.iterations_per_unit is not None:
+        physics = dataclasses.replace(physics, solver_iterations_per_unit=args.iterations_per_unit)
     fixed = dataclasses.replace(physics, solver_iterations_per_unit=0)
     bound = DEFAULT_VALIDITY
     ref_before = reference_ms()
