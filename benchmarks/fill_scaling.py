@@ -69,12 +69,13 @@ def sample_pairs(units: int, count: int) -> list:
     return pairs[::step][:count]
 
 
-def _timed_ms(units: int, pairs: list, warm_up: bool) -> float:
-    """Mean ms of ``simulate_primitive`` over ``pairs``, serially, on one fresh world."""
+def _timed_ms(units: int, pairs: list, warm_up: bool, physics: object = None) -> float:
+    """Mean ms of ``simulate_primitive`` over ``pairs``, serially, on one fresh world
+    (the paper config's physics unless ``physics`` is given)."""
     from snake_bullet.world import World
 
     config = load_config(PAPER, **{"robot.units": units})
-    world = World(units, config.robot.spec, config.physics)
+    world = World(units, config.robot.spec, physics or config.physics)  # type: ignore[arg-type]
     try:
         if warm_up:
             simulate_primitive(world, *pairs[0], COAST)
@@ -86,8 +87,8 @@ def _timed_ms(units: int, pairs: list, warm_up: bool) -> float:
         world.close()
 
 
-def ms_per_primitive(units: int, count: int = 16) -> float:
-    return _timed_ms(units, sample_pairs(units, count), warm_up=True)
+def ms_per_primitive(units: int, count: int = 16, physics: object = None) -> float:
+    return _timed_ms(units, sample_pairs(units, count), warm_up=True, physics=physics)
 
 
 _REF_PAIRS: list = []
@@ -137,7 +138,12 @@ def part_cold(baseline: Path | None, jobs: int) -> None:
 
 
 def part_scaling(
-    units_list: list[int], trials: int, jobs: int, budget: float, keep: Path | None = None
+    units_list: list[int],
+    trials: int,
+    jobs: int,
+    budget: float,
+    keep: Path | None = None,
+    physics: dict[str, object] | None = None,
 ) -> None:
     from snake_bullet.primitives import cache_file, physics_key
     from training.trainer import Trainer
@@ -150,8 +156,9 @@ def part_scaling(
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in units_list:
         ref = reference()
-        ms = ms_per_primitive(n)
-        config = load_config(PAPER, **{"robot.units": n, "learning.trials": trials})
+        overrides = {f"physics.{k}": v for k, v in (physics or {}).items()}
+        config = load_config(PAPER, **{"robot.units": n, "learning.trials": trials, **overrides})
+        ms = ms_per_primitive(n, physics=config.physics)
         task = config.task
         total = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
         with tempfile.TemporaryDirectory() as scratch:
@@ -207,14 +214,22 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=20_000)
     parser.add_argument("--budget", type=float, default=1800.0)
     parser.add_argument("--cache-dir", type=Path, help="fill (and keep) this cache folder")
+    parser.add_argument(
+        "--iterations-per-unit",
+        type=int,
+        help="scaling runs with this physics.solver_iterations_per_unit (default: the default)",
+    )
     args = parser.parse_args()
+    physics = {}
+    if args.iterations_per_unit is not None:
+        physics["solver_iterations_per_unit"] = args.iterations_per_unit
     parts = args.parts.split(",")
     print(f"load average at start: {os.getloadavg()}")
     if "cold" in parts:
         part_cold(args.baseline, args.jobs)
     if "scaling" in parts:
         part_scaling([int(u) for u in args.units.split(",")], args.trials, args.jobs, args.budget,
-                     args.cache_dir)  # fmt: skip
+                     args.cache_dir, physics)  # fmt: skip
     print(f"load average at end: {os.getloadavg()}")
 
 
