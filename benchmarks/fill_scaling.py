@@ -42,10 +42,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from snake_bullet.feasibility import count_pairs  # noqa: E402
+from snake_bullet.physics import PhysicsConfig  # noqa: E402
 from snake_bullet.primitives import DEFAULT_VALIDITY, simulate_primitive  # noqa: E402
 from snake_bullet.propagation import ShapeGraph  # noqa: E402
 from training.config import load_config  # noqa: E402
+from training.task import reachable_pair_count  # noqa: E402
 
 #: The coast every primitive is simulated with (part of its validity check).
 COAST = DEFAULT_VALIDITY.coast_duration
@@ -69,13 +70,15 @@ def sample_pairs(units: int, count: int) -> list:
     return pairs[::step][:count]
 
 
-def _timed_ms(units: int, pairs: list, warm_up: bool, physics: object = None) -> float:
+def _timed_ms(
+    units: int, pairs: list, warm_up: bool, physics: PhysicsConfig | None = None
+) -> float:
     """Mean ms of ``simulate_primitive`` over ``pairs``, serially, on one fresh world
     (the paper config's physics unless ``physics`` is given)."""
     from snake_bullet.world import World
 
     config = load_config(PAPER, **{"robot.units": units})
-    world = World(units, config.robot.spec, physics or config.physics)  # type: ignore[arg-type]
+    world = World(units, config.robot.spec, physics or config.physics)
     try:
         if warm_up:
             simulate_primitive(world, *pairs[0], COAST)
@@ -87,7 +90,7 @@ def _timed_ms(units: int, pairs: list, warm_up: bool, physics: object = None) ->
         world.close()
 
 
-def ms_per_primitive(units: int, count: int = 16, physics: object = None) -> float:
+def ms_per_primitive(units: int, count: int = 16, physics: PhysicsConfig | None = None) -> float:
     return _timed_ms(units, sample_pairs(units, count), warm_up=True, physics=physics)
 
 
@@ -159,8 +162,7 @@ def part_scaling(
         overrides = {f"physics.{k}": v for k, v in (physics or {}).items()}
         config = load_config(PAPER, **{"robot.units": n, "learning.trials": trials, **overrides})
         ms = ms_per_primitive(n, physics=config.physics)
-        task = config.task
-        total = count_pairs(task.shape(n), task.actions_deg, task.joint_limit_deg)
+        total = reachable_pair_count(config)
         with tempfile.TemporaryDirectory() as scratch:
             tmp = str(keep) if keep is not None else scratch
             key = physics_key(config.robot.spec, n, config.physics, DEFAULT_VALIDITY)
