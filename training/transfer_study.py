@@ -29,14 +29,16 @@ from pathlib import Path
 from typing import Any
 
 from snake_bullet.io import atomic_write_text
-from training.axes import apply_axes
+from training.axes import ENCODINGS, apply_axes
 from training.config import TrainConfig, load_config
 
 OFFSETS = (-2, 2, 4)
+#: Every run's memory and encoding unless asked otherwise (see the module doc).
+PAST, ENCODING = 6, "paper"
 
 
 def source_config(
-    units: int, seed: int, trials: int, past: int = 6, encoding: str = "paper"
+    units: int, seed: int, trials: int, past: int = PAST, encoding: str = ENCODING
 ) -> TrainConfig:
     """The native run at ``units``: the body-scaled goal, ``encoding``'s bins, memory ``past``."""
     base = apply_axes(load_config(None), encoding, "body")
@@ -72,8 +74,8 @@ def study(
     out: Path,
     cache_dir: str | None = None,
     jobs: int | None = None,
-    past: int = 6,
-    encoding: str = "paper",
+    past: int = PAST,
+    encoding: str = ENCODING,
 ) -> list[dict[str, Any]]:
     """One record per (source N, target M, seed): greedy and stochastic success and steps."""
     from training.transfer import transfer
@@ -173,8 +175,8 @@ def _units(text: str) -> list[int]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--units", type=_units, default=[7, 9, 11, 13, 15])
-    parser.add_argument("--past", type=int, default=6, help="memory p of every run (default 6)")
-    parser.add_argument("--encoding", choices=("paper", "exact"), default="paper")
+    parser.add_argument("--past", type=int, default=PAST, help="memory p of every run (default %(default)s)")
+    parser.add_argument("--encoding", choices=ENCODINGS, default=ENCODING)
     parser.add_argument("--seeds", type=_positive, default=3)
     parser.add_argument("--trials", type=_positive, default=20_000)
     parser.add_argument("--episodes", type=_positive, default=100)
