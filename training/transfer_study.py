@@ -175,7 +175,9 @@ def _units(text: str) -> list[int]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--units", type=_units, default=[7, 9, 11, 13, 15])
-    parser.add_argument("--past", type=int, default=PAST, help="memory p of every run (default %(default)s)")
+    parser.add_argument(
+        "--past", type=int, default=PAST, help="memory p of every run (default %(default)s)"
+    )
     parser.add_argument("--encoding", choices=ENCODINGS, default=ENCODING)
     parser.add_argument("--seeds", type=_positive, default=3)
     parser.add_argument("--trials", type=_positive, default=20_000)
