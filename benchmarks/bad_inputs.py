@@ -45,7 +45,7 @@ from typing import Any
 
 import tomli_w
 
-from snake_bullet.unit import default_unit_path
+from snake_bullet.robot.unit import default_unit_path
 from training.cli import main
 
 #: The tiny run every train case starts from: N=2, p=1, 5 trials of at most 20 steps.

@@ -25,11 +25,12 @@ import time
 import numpy as np
 
 from snake_bullet.backends import CachedBackend
+from snake_bullet.cache.memo import PrimitiveCache
+from snake_bullet.cache.primitive import DEFAULT_VALIDITY, Validity
 from snake_bullet.fidelity import composition_error, full_head_poses, random_in_limit_actions
-from snake_bullet.physics import PhysicsConfig
-from snake_bullet.primitives import DEFAULT_VALIDITY, PrimitiveCache, Validity
 from snake_bullet.propagation import ShapeGraph
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 
 START = (0.0, 0.0, math.pi)
 

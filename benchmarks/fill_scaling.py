@@ -42,11 +42,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from snake_bullet.physics import PhysicsConfig  # noqa: E402
-from snake_bullet.primitives import DEFAULT_VALIDITY, simulate_primitive  # noqa: E402
-from snake_bullet.propagation import ShapeGraph  # noqa: E402
-from training.config import load_config  # noqa: E402
-from training.task import reachable_pair_count  # noqa: E402
+from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive  # noqa: E402
+from snake_bullet.propagation import ShapeGraph, reachable_pair_count  # noqa: E402
+from snake_bullet.sim.config import PhysicsConfig  # noqa: E402
+from training.learner.config import load_config  # noqa: E402
 
 #: The coast every primitive is simulated with (part of its validity check).
 COAST = DEFAULT_VALIDITY.coast_duration
@@ -75,7 +74,7 @@ def _timed_ms(
 ) -> float:
     """Mean ms of ``simulate_primitive`` over ``pairs``, serially, on one fresh world
     (the paper config's physics unless ``physics`` is given)."""
-    from snake_bullet.world import World
+    from snake_bullet.sim.world import World
 
     config = load_config(PAPER, **{"robot.units": units})
     world = World(units, config.robot.spec, physics or config.physics)
@@ -148,8 +147,8 @@ def part_scaling(
     keep: Path | None = None,
     physics: dict[str, object] | None = None,
 ) -> None:
-    from snake_bullet.primitives import cache_file, physics_key
-    from training.trainer import Trainer
+    from snake_bullet.cache.memo import cache_file, physics_key
+    from training.learner.trainer import Trainer
 
     print(f"## on-demand scaling ({trials:,}-trial paper-like runs, p = 8, --jobs {jobs}, "
           f"budget {budget:.0f} s per N)")  # fmt: skip
@@ -162,7 +161,8 @@ def part_scaling(
         overrides = {f"physics.{k}": v for k, v in (physics or {}).items()}
         config = load_config(PAPER, **{"robot.units": n, "learning.trials": trials, **overrides})
         ms = ms_per_primitive(n, physics=config.physics)
-        total = reachable_pair_count(config)
+        task = config.task
+        total = reachable_pair_count(task.shape(n), task.actions_deg, task.joint_limit_deg)
         with tempfile.TemporaryDirectory() as scratch:
             tmp = str(keep) if keep is not None else scratch
             key = physics_key(config.robot.spec, n, config.physics, DEFAULT_VALIDITY)
@@ -196,7 +196,7 @@ def part_scaling(
 
 def reached_couples(backend: object) -> set:
     """The mirror couples (one simulation each) of the pairs a cached backend reached."""
-    from snake_bullet.primitives import canonical_pair
+    from snake_bullet.cache.primitive import canonical_pair
 
     graph, actions = backend.graph, len(backend.graph.actions)  # type: ignore[attr-defined]
     couples = set()

@@ -18,9 +18,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from training.config import load_config
+from training.learner.config import load_config
+from training.learner.trainer import Trainer
 from training.run import CHECKPOINT, Run
-from training.trainer import Trainer
 
 
 def main() -> None:

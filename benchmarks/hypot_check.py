@@ -5,7 +5,7 @@
 Goal offsets as they occur in training (uniform in ±20 m), then the same count of
 mixed inputs (small offsets, magnitudes over the whole exponent range, raw bit
 patterns).  Prints how many results differ in any bit from ``math.hypot``: for
-the port (``training.hypot.hypot_port`` compiled by numba, what the kernel calls)
+the port (``training.learner.hypot.hypot_port`` compiled by numba, what the kernel calls)
 and for numba's own ``math.hypot`` (the C library's), the reason for the port.
 The CI test (tests/test_kernel.py) runs 2·10^6 of the mixed inputs.
 """
@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from training.kernel import _hypot
+from training.learner.kernel import _hypot
 
 
 @njit(cache=True)

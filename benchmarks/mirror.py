@@ -2,7 +2,7 @@
 
 The body and the friction law are symmetric under y → −y, so the cache simulates one
 member of each mirror couple and derives the other as ``(dx, −dy, −dyaw)``
-(:func:`snake_bullet.motion_primitive.mirror_value`).  This script simulates *both* members of
+(:func:`snake_bullet.cache.primitive.mirror_value`).  This script simulates *both* members of
 every couple reachable at N = ``--units`` (default 9: 4,108 pairs) and prints the worst
 difference between the derived and the simulated value, per column, and the worst coast
 drift and turn over all pairs (the validity criterion on the whole reachable set).
@@ -18,8 +18,7 @@ import argparse
 import multiprocessing
 import time
 
-from snake_bullet.backends import reachable_pairs
-from snake_bullet.primitives import (
+from snake_bullet.cache.primitive import (
     COLUMNS,
     DEFAULT_VALIDITY,
     Key,
@@ -28,13 +27,13 @@ from snake_bullet.primitives import (
     mirror_value,
     simulate_primitive,
 )
-from snake_bullet.propagation import ShapeGraph
+from snake_bullet.propagation import ShapeGraph, reachable_pairs
 
 _WORLD: dict[str, object] = {}
 
 
 def _init(units: int) -> None:
-    from snake_bullet.world import World
+    from snake_bullet.sim.world import World
 
     _WORLD["world"] = World(units)
 

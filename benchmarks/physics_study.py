@@ -31,8 +31,6 @@ import time
 from dataclasses import replace
 from typing import Any
 
-from snake_bullet.io import atomic_write_text
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.rollout import (
     DEFAULT_YAWS,
     body_frame_displacement,
@@ -40,7 +38,9 @@ from snake_bullet.rollout import (
     heading_spread,
     plan_targets,
 )
-from snake_bullet.world import World
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.world import World
+from snake_bullet.storage import atomic_write_text
 
 HZ = (120.0, 240.0, 480.0, 960.0)
 ITERATIONS = (10, 20, 50)

@@ -1,7 +1,7 @@
 """Where one primitive's time goes, phase by phase, per chain length.
 
 A primitive is a reload of the world, a 0.1 s settle, the 0.3 s cosine move, the 0.2 s
-hold and the 0.1 s validity coast (:func:`snake_bullet.motion_primitive.simulate_primitive`).
+hold and the 0.1 s validity coast (:func:`snake_bullet.cache.primitive.simulate_primitive`).
 For each N in ``--units`` this simulates ``--sample`` canonical pairs met along a random
 walk (as ``benchmarks/validity.py`` does) and prints, per phase, the wall ms spent in
 ``stepSimulation`` and the solver iterations it used per substep (PyBullet's solver
@@ -26,8 +26,8 @@ from typing import Any
 
 from validity import reference_ms, sample_pairs
 
-from snake_bullet.motion_primitive import DEFAULT_VALIDITY, simulate_primitive
-from snake_bullet.world import World
+from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive
+from snake_bullet.sim.world import World
 
 PHASES = ("settle", "move", "hold", "coast")
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 import argparse
 import time
 
-from training.config import load_config
-from training.encoding import StateEncoder
+from training.learner.config import load_config
+from training.learner.encoding import StateEncoder
+from training.learner.trainer import Trainer
 from training.run import prefill_cache
-from training.trainer import Trainer
 
 
 def main() -> None:

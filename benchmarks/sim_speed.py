@@ -23,9 +23,9 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.rollout import bouncing_gait, plan_targets
-from snake_bullet.world import World
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.world import World
 
 Mode = tuple[Callable[[], None], Callable[[], int]]  # (untimed setup, timed run)
 

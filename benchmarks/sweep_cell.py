@@ -1,4 +1,4 @@
-"""One sweep cell timed in-process: ``training.sweep.run_cell`` on the paper config.
+"""One sweep cell timed in-process: ``training.study.sweep.run_cell`` on the paper config.
 
     python benchmarks/sweep_cell.py [--units 9] [--past 4,8] [--seed 3] [--trials 10000]
 
@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from training.config import load_config
-from training.sweep import Cell, base_mapping, run_cell
+from training.learner.config import load_config
+from training.study.sweep import Cell, base_mapping, run_cell
 
 
 def main() -> None:

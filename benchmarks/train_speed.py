@@ -5,7 +5,7 @@
     python benchmarks/train_speed.py backends [--trials 20000] [--full-trials 200] [--jobs 2]
 
 ``loop``: the learning loop alone on a warm primitive cache (N = 9, p = 8).  The
-compiled kernel (training/kernel.py) against the pure-Python inlined loop it
+compiled kernel (training/learner/kernel.py) against the pure-Python inlined loop it
 replaced, which is kept below as the reference workload; both must give the same
 history and Q-table.  Then the paper-config check: the first ``--check-trials``
 trials of the kernel against the readable ReachTask loop on the same cached
@@ -36,11 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from training.config import TrainConfig, load_config
-from training.encoding import bin_index, goal_observation
+from training.learner.config import TrainConfig, load_config
+from training.learner.encoding import bin_index, goal_observation
+from training.learner.task import PENALTY_DIRECTION, PENALTY_JOINT, SUCCESS, TIMEOUT
+from training.learner.trainer import Trainer
 from training.run import prefill_cache
-from training.task import PENALTY_DIRECTION, PENALTY_JOINT, SUCCESS, TIMEOUT
-from training.trainer import Trainer
 
 PAPER = "training/configs/paper.toml"
 

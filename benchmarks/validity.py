@@ -6,7 +6,7 @@ and prints one Markdown row: the solver iterations used, the reachable pairs, th
 checked (all canonical pairs up to ``--all-up-to``, else ``--sample`` pairs from a random
 walk that restarts from straight with probability 0.02 per step, as training trials
 do), the worst coast drift and turn against the bounds of
-:class:`snake_bullet.motion_primitive.Validity`, the worst residual link speed, and the CPU ms
+:class:`snake_bullet.cache.primitive.Validity`, the worst residual link speed, and the CPU ms
 per primitive (coast included).  With ``--fixed-iterations`` it reruns the same pairs
 with the old fixed count (``solver_iterations_per_unit = 0``) for comparison; with
 ``--iterations-per-unit K`` the whole table uses K extra iterations per unit instead of
@@ -30,13 +30,12 @@ import time
 
 import numpy as np
 
-from snake_bullet.backends import reachable_pairs
-from snake_bullet.physics import PhysicsConfig
-from snake_bullet.primitives import DEFAULT_VALIDITY, Key, canonical_pair, simulate_primitive
-from snake_bullet.propagation import ShapeGraph, count_reachable
+from snake_bullet.cache.primitive import DEFAULT_VALIDITY, Key, canonical_pair, simulate_primitive
+from snake_bullet.propagation import ShapeGraph, count_reachable, reachable_pairs
+from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import bouncing_gait, plan_targets
-from snake_bullet.unit import UnitSpec
-from snake_bullet.world import World
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.world import World
 
 ACTIONS, LIMIT = (-5, 5), 25
 

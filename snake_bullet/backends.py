@@ -21,13 +21,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Protocol
 
+from snake_bullet.cache.fill import OnDemand
+from snake_bullet.cache.memo import CACHE_FRICTION, PrimitiveCache
 from snake_bullet.errors import ConfigError, expected
-from snake_bullet.fill import OnDemand, reachable_pairs
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose, relative
-from snake_bullet.primitives import CACHE_FRICTION, PrimitiveCache
 from snake_bullet.propagation import ShapeGraph
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 
 BACKENDS = ("cached", "full")
 
@@ -84,7 +84,7 @@ class CachedBackend:
     """Displacements from the primitive memo, resolved once per (node, action).
 
     A pair missing from the cache is simulated on demand: by ``ondemand`` (a
-    :class:`snake_bullet.fill.OnDemand`, parallel, with look-ahead) when given, else
+    :class:`snake_bullet.cache.fill.OnDemand`, parallel, with look-ahead) when given, else
     in this process by the cache itself.
     """
 
@@ -145,10 +145,10 @@ class FullBackend:
     def __init__(
         self, spec: UnitSpec, units: int, physics: PhysicsConfig, graph: ShapeGraph, start: Pose
     ) -> None:
-        from snake_bullet.world import World
+        from snake_bullet.sim.engines import make_world
 
         self.graph, self.start = graph, start
-        self.world = World(units, spec, physics, start, graph.states[graph.root].angles)
+        self.world = make_world(units, spec, physics, start, graph.states[graph.root].angles)
 
     def begin_trial(self) -> None:
         self.world.reset(self.start, self.graph.states[self.graph.root].angles)
@@ -192,7 +192,3 @@ def make_backend(
     if name == "full":
         return FullBackend(spec, units, physics, graph, start)
     raise ConfigError(expected("backend", f"one of {BACKENDS}", name))
-
-
-#: ``reachable_pairs`` lives in snake_bullet.fill; re-exported for existing callers.
-__all__ = ["BACKENDS", "Backend", "CachedBackend", "FullBackend", "make_backend", "reachable_pairs"]

@@ -14,10 +14,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from snake_bullet.backends import Backend, FullBackend
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose, compose, wrap_angle
 from snake_bullet.propagation import ShapeGraph
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 
 
 def random_in_limit_actions(graph: ShapeGraph, steps: int, rng: np.random.Generator) -> list[int]:

@@ -211,6 +211,34 @@ class ShapeGraph:
                     yield node, action, succ
 
 
+def reachable_pair_count(
+    initial: Sequence[int], actions: Sequence[int], limit_deg: int
+) -> int | None:
+    """The number of distinct in-limit ``(shape, target)`` steps reachable from
+    ``initial``: the primitives a cache of this body and task can ever need.
+
+    Exact and in closed form from a straight start (:func:`count_reachable`), in
+    milliseconds for any N; ``None`` from any other start, whose count needs the graph
+    (:func:`reachable_pairs`, bounded by ``ShapeGraph.expand_all``'s state limit).
+
+    Not the Markov check's pair count (``training.study.markov.estimated_pairs``): that
+    counts ``(propagation state, action history)`` pairs, which grow with the memory p
+    as well as with N, and says how big the aliasing enumeration is, not how much
+    physics there is to simulate.
+    """
+    if not initial or any(a != 0 for a in initial):
+        return None
+    return count_reachable(len(initial), actions, limit_deg)[1]
+
+
+def reachable_pairs(graph: ShapeGraph) -> list[tuple[tuple[int, ...], tuple[int, ...]]]:
+    """Every in-limit ``(shape, target)`` step reachable from the graph's root, sorted:
+    the pairs that :func:`reachable_pair_count` counts, enumerated."""
+    graph.expand_all()
+    pairs = {(graph.states[n].angles, graph.states[s].angles) for n, _, s in graph.edges()}
+    return sorted(pairs)
+
+
 def parse_action_string(text: str, actions: Sequence[int] = (-5, 5)) -> list[int]:
     """Map a ``+``/``-`` string to action indices (``-`` is index 0, ``+`` index 1)."""
     if len(actions) != 2:

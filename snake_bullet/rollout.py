@@ -2,7 +2,7 @@
 
 :func:`plan_targets` is the pure part (propagation of motion and the joint-limit
 check, no physics), so a later backend (the primitive cache) can reuse it;
-:func:`rollout` runs the plan in a :class:`~snake_bullet.world.World` and records
+:func:`rollout` runs the plan in a :class:`~snake_bullet.sim.world.World` and records
 the measured trajectory.  :func:`heading_spread` runs the same plan at several
 initial yaws and reports how much the body-frame result depends on the world
 heading: zero (to machine precision) for the ``coulomb`` model, large for
@@ -23,11 +23,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from snake_bullet.errors import ConfigError, expected
-from snake_bullet.generator import validate_units
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose, relative, wrap_angle
 from snake_bullet.propagation import Propagation, parse_action_string
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.generator import validate_units
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 
 #: Head actions (degrees) of the paper: ``-`` is index 0, ``+`` index 1.
 ACTIONS: tuple[int, int] = (-5, 5)
@@ -98,9 +98,10 @@ def rollout(
     """
     spec = spec if spec is not None else UnitSpec.from_urdf()
     plan = plan_targets(units, actions, limit_deg=spec.joint_limit_deg)
-    from snake_bullet.world import World  # deferred: bad input fails before pybullet loads
+    # Deferred: bad input fails before pybullet loads.
+    from snake_bullet.sim.engines import make_world
 
-    with World(units, spec=spec, physics=physics, pose=pose) as world:
+    with make_world(units, spec=spec, physics=physics, pose=pose) as world:
         x, y, yaw = world.head_pose()
         head = [[x, y, yaw]]
         joints = [world.joint_angles_deg()]
@@ -205,8 +206,8 @@ def cached_rollout(
     Joint angles are the commanded ones (the full simulator tracks them to ~2e-4°).
     """
     from snake_bullet.backends import CachedBackend
+    from snake_bullet.cache.memo import PrimitiveCache
     from snake_bullet.poses import compose
-    from snake_bullet.primitives import PrimitiveCache
     from snake_bullet.propagation import ShapeGraph
 
     spec = spec if spec is not None else UnitSpec.from_urdf()

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet.unit import UnitSpec, default_unit_path
+from snake_bullet.robot.unit import UnitSpec, default_unit_path
 
 
 @pytest.fixture(scope="session", autouse=True)

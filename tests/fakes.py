@@ -14,8 +14,8 @@ from typing import Any
 
 from snake_bullet.poses import Pose
 from snake_bullet.propagation import ShapeGraph
-from training.config import TrainConfig, load_config
-from training.trainer import Trainer
+from training.learner.config import TrainConfig, load_config
+from training.learner.trainer import Trainer
 
 
 class FakeBackend:

@@ -12,7 +12,9 @@ import pytest
 
 from snake_bullet.errors import ConfigError
 from snake_bullet.rollout import cached_rollout
-from training.baselines import (
+from training.cli import main
+from training.learner.config import load_config
+from training.study.baselines import (
     COLUMNS,
     baselines_markdown,
     run_designed_gait,
@@ -21,12 +23,10 @@ from training.baselines import (
     run_whole_body,
     whole_body_size_row,
 )
-from training.cli import main
-from training.config import load_config
-from training.gait import DesignedGait, GaitParams, periodic_gait_speeds
-from training.spaces import space_sizes
-from training.sweep import prefill
-from training.whole_body import WholeBodyLearner
+from training.study.gait import DesignedGait, GaitParams, periodic_gait_speeds
+from training.study.spaces import space_sizes
+from training.study.sweep import prefill
+from training.study.whole_body import WholeBodyLearner
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet.generator import load_spec, urdf_text
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.generator import load_spec, urdf_text
+from snake_bullet.robot.unit import UnitSpec
 from training.cli import main
 
 
@@ -200,10 +200,11 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
     against the reachable primitives: none before ``cache fill``, all after, and it
     writes nothing. Mutation tried: printing ``len(pairs)`` as the entry count fails
     the first check."""
-    from snake_bullet.backends import reachable_pairs
-    from snake_bullet.primitives import PrimitiveCache, canonical_pairs
-    from training.config import load_config
-    from training.task import make_graph
+    from snake_bullet.cache.memo import PrimitiveCache
+    from snake_bullet.cache.primitive import canonical_pairs
+    from snake_bullet.propagation import reachable_pairs
+    from training.learner.config import load_config
+    from training.learner.task import make_graph
 
     cache_dir = tmp_path / "cache"
     config = load_config(**{"robot.units": 2})

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from snake_bullet.errors import ConfigError
-from training.config import CONFIG_DIR, TrainConfig, diff_configs, load_config
+from training.learner.config import CONFIG_DIR, TrainConfig, diff_configs, load_config
 
 
 def _write(tmp_path, text: str, name: str = "c.toml"):

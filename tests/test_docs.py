@@ -2,7 +2,7 @@
 into docs/ lands on a heading that exists.
 
 Mutations tried: adding a citation of the team's physics notes file to a docstring
-in snake_bullet/friction.py fails the first test; renaming the heading
+in snake_bullet/sim/friction.py fails the first test; renaming the heading
 "Ratio 10 is not learned" in docs/physics.md fails the second (five pointers lose
 their target: in paper.toml, ratio10.toml, physics.py, results.md and physics.md).
 """
@@ -31,10 +31,11 @@ POINTER = re.compile(r"(?:docs/|\]\()?([\w-]+\.md)#([\w-]+)")
 
 
 def _files() -> list[Path]:
-    """Tracked files plus new ones git does not ignore: what a commit would carry."""
+    """The files git tracks: the repository, and nothing a user made inside the clone
+    (a ``.venv`` there holds site-packages full of paths)."""
     try:
         listed = subprocess.run(
-            ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+            ["git", "ls-files", "--cached"],
             cwd=ROOT,
             capture_output=True,
             text=True,
@@ -100,3 +101,24 @@ def test_slug_matches_github_for_the_headings_we_link():
         "table-r-rotation-spread-over-initial-yaws"
     )
     assert slug(" Why a capped viscous law, not tanh") == "why-a-capped-viscous-law-not-tanh"
+
+
+def test_architecture_names_every_module():
+    """docs/architecture.md has a row for every module and package folder of the two
+    packages.  Mutation: delete the ``snake_bullet/sim/engines.py`` row and this fails."""
+    doc = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    row = r"^\| `((?:snake_bullet|training)/[\w/]*(?:\.py|/))` \|"
+    named = set(re.findall(row, doc, flags=re.MULTILINE))
+    modules = {
+        path.relative_to(ROOT).as_posix()
+        for path in _files()
+        if path.suffix == ".py" and path.relative_to(ROOT).parts[0] in ("snake_bullet", "training")
+    }
+    wanted = {m for m in modules if not m.endswith("/__init__.py")}
+    wanted |= {m.removesuffix("__init__.py") for m in modules if m.endswith("/__init__.py")}
+    wanted -= {"snake_bullet/", "training/"}  # the two packages are the doc's sections
+    wanted |= {m for m in modules if m in ("snake_bullet/__init__.py", "training/__init__.py")}
+    missing = sorted(wanted - named)
+    assert not missing, f"docs/architecture.md lacks: {missing}"
+    stale = sorted(n for n in named if not (ROOT / n).exists())
+    assert not stale, f"docs/architecture.md names modules that do not exist: {stale}"

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from training.config import EncodingConfig
-from training.encoding import (
+from training.learner.config import EncodingConfig
+from training.learner.encoding import (
     HistoryCodec,
     StateEncoder,
     angle_region_edges,

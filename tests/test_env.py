@@ -18,11 +18,11 @@ import snake_bullet  # noqa: F401  (registers the envs)
 from snake_bullet.backends import make_backend
 from snake_bullet.envs import ENVS, register_envs
 from snake_bullet.rollout import bouncing_gait
-from training.config import TaskConfig, load_config
-from training.encoding import StateEncoder
 from training.envs.reach import ReachEnv
-from training.task import ReachTask, make_graph
-from training.trainer import Trainer
+from training.learner.config import TaskConfig, load_config
+from training.learner.encoding import StateEncoder
+from training.learner.task import ReachTask, make_graph
+from training.learner.trainer import Trainer
 
 ENV_ID = "SnakeBullet/Reach-v0"
 UNITS = 3

@@ -19,14 +19,14 @@ import pytest
 
 from snake_bullet import fidelity
 from snake_bullet.backends import Backend, CachedBackend
+from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.fidelity import full_head_poses, random_in_limit_actions
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.poses import Pose
-from snake_bullet.primitives import PrimitiveCache
 from snake_bullet.propagation import ShapeGraph
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 from tests.fakes import constant_backend, learner_config
-from training.trainer import Trainer
+from training.learner.trainer import Trainer
 
 STEPS = 100
 START = (0.0, 0.0, math.pi)

@@ -16,16 +16,16 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet import fill as fill_module
-from snake_bullet.feasibility import count_pairs
-from snake_bullet.fill import OnDemand, fill, prefill, reachable_pairs
-from snake_bullet.physics import PhysicsConfig
-from snake_bullet.primitives import PrimitiveCache, canonical_pair, canonical_pairs, mirror_pair
-from snake_bullet.propagation import ShapeGraph
-from snake_bullet.unit import UnitSpec
+from snake_bullet.cache import fill as fill_module
+from snake_bullet.cache.fill import OnDemand, fill, prefill
+from snake_bullet.cache.memo import PrimitiveCache
+from snake_bullet.cache.primitive import canonical_pair, canonical_pairs, mirror_pair
+from snake_bullet.propagation import ShapeGraph, reachable_pair_count, reachable_pairs
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 from training.cli import main
-from training.config import load_config
-from training.trainer import Trainer
+from training.learner.config import load_config
+from training.learner.trainer import Trainer
 
 ACTIONS, LIMIT = (-5, 5), 25
 PHYSICS = PhysicsConfig()
@@ -47,16 +47,16 @@ def _pairs(units: int) -> list:
 
 
 # -- the pair count ------------------------------------------------------------------------
-def test_count_pairs_matches_the_issue_table_and_declines_other_starts():
-    assert [count_pairs((0,) * n, ACTIONS, LIMIT) for n in (9, 11, 13, 15, 17)] == [
+def test_reachable_pair_count_matches_the_issue_table_and_declines_other_starts():
+    assert [reachable_pair_count((0,) * n, ACTIONS, LIMIT) for n in (9, 11, 13, 15, 17)] == [
         4108,
         15334,
         57230,
         213588,
         797124,
     ]
-    assert count_pairs((0, 5, 0), ACTIONS, LIMIT) is None  # needs the graph
-    assert count_pairs((10, 10, 10), ACTIONS, LIMIT) is None
+    assert reachable_pair_count((0, 5, 0), ACTIONS, LIMIT) is None  # needs the graph
+    assert reachable_pair_count((10, 10, 10), ACTIONS, LIMIT) is None
 
 
 # -- feasibility refusals ------------------------------------------------------------------
@@ -281,8 +281,8 @@ def test_ray_fill_is_byte_identical_to_a_local_fill_and_resumes_by_shard(spec, t
     """Mutations caught: an unsorted compaction (order of arrival in the file), or a resume
     that re-simulates journaled shards."""
     ray = pytest.importorskip("ray", reason="ray is optional: pip install 'snake-bullet[ray]'")
-    from snake_bullet.fill import chunked
-    from snake_bullet.fill_ray import ray_fill
+    from snake_bullet.cache.fill import chunked
+    from snake_bullet.cache.fill_ray import ray_fill
 
     units = 2
     pairs = _pairs(units)
@@ -387,9 +387,9 @@ def test_one_job_simulators_of_other_bodies_live_side_by_side(spec):
     """Each one-job simulator owns its world: with a shared module global the second
     would have replaced the first's (N = 2 pairs simulated on a 3-unit body), and closing
     one would have removed the other's."""
-    from snake_bullet.fill import Simulator
-    from snake_bullet.primitives import DEFAULT_VALIDITY, simulate_primitive
-    from snake_bullet.world import World
+    from snake_bullet.cache.fill import Simulator
+    from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive
+    from snake_bullet.sim.world import World
 
     physics = PhysicsConfig()
     coast = DEFAULT_VALIDITY.coast_duration

@@ -23,9 +23,9 @@ from typing import Any
 
 import pytest
 
-from snake_bullet.friction import CoulombFriction
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.rollout import bouncing_gait, rollout
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.friction import CoulombFriction
 
 MASS = 0.5
 #: (yaw of the link's x axis, world velocity) per link of a 3-link body.

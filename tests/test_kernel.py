@@ -1,4 +1,5 @@
-"""The compiled trial loop (training/kernel.py) against the readable learner, float for float.
+"""The compiled trial loop (training/learner/kernel.py) against the readable learner,
+float for float.
 
 * the goal distance: the numba port of CPython 3.11's ``math.hypot`` equals
   ``math.hypot`` on millions of inputs and every edge case; the other float
@@ -20,12 +21,12 @@ from fakes import SteeringBackend, constant_backend, learner_config, steering_tr
 from numba import njit
 
 from snake_bullet.errors import ConfigError
-from training.config import load_config
-from training.encoding import StateEncoder
-from training.hypot import hypot, hypot_port
-from training.kernel import CompiledLoop, _hypot
-from training.task import PENALTY_DIRECTION, ReachTask
-from training.trainer import Trainer
+from training.learner.config import load_config
+from training.learner.encoding import StateEncoder
+from training.learner.hypot import hypot, hypot_port
+from training.learner.kernel import CompiledLoop, _hypot
+from training.learner.task import PENALTY_DIRECTION, ReachTask
+from training.learner.trainer import Trainer
 
 TINY_BUDGET = 1e-9
 
@@ -438,7 +439,7 @@ def test_kernel_matches_the_readable_loop_on_a_real_cache(tmp_path, units, past)
     The kernel-vs-readable cases above run on kinematic fakes; this one reads the real
     memo (shapes, mirror couples, the exact floats PyBullet gave).  Mutation tried: the
     kernel reading the other action's displacement (``displacement[pair ^ 1]`` in
-    ``training/kernel.py``) fails it, as does swapping ``dx``/``dy`` in its pose update.
+    ``training/learner/kernel.py``) fails it, as does swapping ``dx``/``dy`` in its pose update.
     """
     config = load_config(
         **{

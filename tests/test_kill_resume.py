@@ -58,9 +58,9 @@ import pytest
 import tomli_w
 
 from snake_bullet.errors import CorruptFileError
-from snake_bullet.io import read_checked_arrays
+from snake_bullet.storage import read_checked_arrays
 from training.cli import main
-from training.qtable import QTable
+from training.learner.qtable import QTable
 from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION
 
 pytestmark = pytest.mark.slow
@@ -273,7 +273,7 @@ def _sweep_available() -> bool:
 
     from training.cli import COMMANDS
 
-    return "sweep" in COMMANDS and importlib.util.find_spec("training.sweep") is not None
+    return "sweep" in COMMANDS and importlib.util.find_spec("training.study.sweep") is not None
 
 
 SWEEP_SEED = 20240602

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import pytest
 
-from training.config import load_config
+from training.learner.config import load_config
+from training.learner.task import SUCCESS
+from training.learner.trainer import Trainer
 from training.run import prefill_cache
-from training.task import SUCCESS
-from training.trainer import Trainer
 
 
 @pytest.mark.slow

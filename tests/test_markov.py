@@ -1,4 +1,4 @@
-"""Exact aliasing check (training.markov) and ``snake-bullet markov-check``."""
+"""Exact aliasing check (training.study.markov) and ``snake-bullet markov-check``."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import propagate
 from training import cli
-from training.markov import (
+from training.study.markov import (
     MAX_PAIRS,
     _count_numpy,
     _count_python,
@@ -21,7 +21,7 @@ from training.markov import (
     markov_check,
     markov_details,
 )
-from training.packed_keys import pack
+from training.study.packed_keys import pack
 
 GRID = list(range(-25, 26, 5))
 
@@ -151,7 +151,7 @@ def test_paper_prediction_exact_head_angle(units: int, past: int) -> None:
 def test_histogram_5deg_edges_would_alias_the_top_region() -> None:
     """Why 5° must mean exact: histogram-style 5° edges put 20° and 25° in one closed top
     region, and for P >= N-1 every aliased observation is exactly such a pair."""
-    from training.encoding import bin_index
+    from training.learner.encoding import bin_index
 
     edges = tuple(range(-25, 26, 5))
     units, past = 4, 3
@@ -168,7 +168,7 @@ def test_large_n_runs_on_the_vectorised_engine(monkeypatch) -> None:
     has one state, so there are as many observations as (state, history) pairs; at
     P = N-2 there are fewer. Mutation tried: ``_count_numpy`` returning None above
     N = 10 (the Python fallback) fails on the patched fallback."""
-    import training.markov as markov
+    import training.study.markov as markov
 
     def no_fallback(*args: object) -> None:
         raise AssertionError("fell back to the per-pair Python engine")

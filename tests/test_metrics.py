@@ -1,4 +1,4 @@
-"""``training/metrics.py`` is the one home of "the last 10%": a run's summary, a sweep
+"""``training/learner/metrics.py`` is the one home of "the last 10%": a run's summary, a sweep
 row and a baselines row report the same number for the same history."""
 
 from __future__ import annotations
@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from fakes import learner_config, steering_trainer
 
-from training.baselines import _learning_columns
-from training.metrics import (
+from training.learner.metrics import (
     History,
     first_reaching,
     history_metrics,
@@ -19,8 +18,9 @@ from training.metrics import (
     success_rate_last,
     tail_length,
 )
+from training.learner.task import PENALTY_DIRECTION, SUCCESS, TIMEOUT
 from training.run import Run
-from training.task import PENALTY_DIRECTION, SUCCESS, TIMEOUT
+from training.study.baselines import _learning_columns
 
 FAIL = PENALTY_DIRECTION
 

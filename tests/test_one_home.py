@@ -16,21 +16,21 @@ HOMES = {
     "Pose": "snake_bullet/poses.py",
     "BACKENDS": "snake_bullet/backends.py",
     "choose_backend": "snake_bullet/backends.py",
-    "CACHE_FRICTION": "snake_bullet/primitives.py",
-    "CAMERAS": "snake_bullet/cameras.py",
-    "History": "training/metrics.py",
-    "outcome_counts": "training/metrics.py",
-    "judge": "training/task.py",
-    "backend_for": "training/task.py",
-    "tail_length": "training/metrics.py",
-    "success_rate_last": "training/metrics.py",
-    "rate_per": "training/metrics.py",
-    "history_metrics": "training/metrics.py",
-    "OUTCOMES": "training/task.py",
-    "bin_index": "training/encoding.py",
-    "bin_indices": "training/encoding.py",
-    "angle_region_edges": "training/encoding.py",
-    "HistoryCodec": "training/encoding.py",
+    "CACHE_FRICTION": "snake_bullet/cache/memo.py",
+    "CAMERAS": "snake_bullet/render/cameras.py",
+    "History": "training/learner/metrics.py",
+    "outcome_counts": "training/learner/metrics.py",
+    "judge": "training/learner/task.py",
+    "backend_for": "training/learner/task.py",
+    "tail_length": "training/learner/metrics.py",
+    "success_rate_last": "training/learner/metrics.py",
+    "rate_per": "training/learner/metrics.py",
+    "history_metrics": "training/learner/metrics.py",
+    "OUTCOMES": "training/learner/task.py",
+    "bin_index": "training/learner/encoding.py",
+    "bin_indices": "training/learner/encoding.py",
+    "angle_region_edges": "training/learner/encoding.py",
+    "HistoryCodec": "training/learner/encoding.py",
 }
 
 
@@ -56,33 +56,37 @@ def _definitions() -> dict[str, list[str]]:
 
 @pytest.mark.parametrize("name", sorted(HOMES))
 def test_each_concept_is_defined_once_in_its_home(name: str) -> None:
-    """Mutation tried: ``Pose = tuple[float, float, float]`` back in ``snake_bullet/world.py``
-    (its old second home) fails ``Pose``; ``BACKENDS`` redefined in ``training/config.py``
+    """Mutation tried: ``Pose = tuple[float, float, float]`` back in ``snake_bullet/sim/world.py``
+    (its old second home) fails ``Pose``; ``BACKENDS`` redefined in ``training/learner/config.py``
     fails ``BACKENDS``."""
     assert _definitions()[name] == [HOMES[name]]
 
 
 def test_importers_share_the_one_definition() -> None:
     import snake_bullet.poses
-    import snake_bullet.world
-    import training.config
+    import snake_bullet.sim.world
+    import training.learner.config
     from snake_bullet import backends
 
-    assert snake_bullet.world.Pose is snake_bullet.poses.Pose
-    assert training.config.BACKENDS is backends.BACKENDS
+    assert snake_bullet.sim.world.Pose is snake_bullet.poses.Pose
+    assert training.learner.config.BACKENDS is backends.BACKENDS
 
 
 #: The task's reward rules, read only by their home, the config that validates them, and
-#: the trainer's fast path (inlined, or compiled in ``training/kernel.py``), which
-#: ``tests/test_trainer.py`` replays through :class:`training.task.ReachTask`.
+#: the trainer's fast path (inlined, or compiled in ``training/learner/kernel.py``), which
+#: ``tests/test_trainer.py`` replays through :class:`training.learner.task.ReachTask`.
 RULES = {"direction_limit_deg", "reward_goal", "penalty_direction", "penalty_joint"}
-RULE_READERS = {"training/task.py", "training/config.py", "training/trainer.py"}
-RULE_READERS |= {"training/kernel.py"}
+RULE_READERS = {
+    "training/learner/task.py",
+    "training/learner/config.py",
+    "training/learner/trainer.py",
+}
+RULE_READERS |= {"training/learner/kernel.py"}
 
 
 def test_only_the_task_reads_the_reward_rules() -> None:
     """Mutation tried: the whole-body learner judging its moves inline again
-    (``if abs(direction) > task.direction_limit_deg: ...`` in ``training/whole_body.py``,
+    (``if abs(direction) > task.direction_limit_deg: ...`` in ``training/study/whole_body.py``,
     the third copy this replaced) fails here."""
     readers = set()
     for path in sorted(ROOT.glob("training/**/*.py")):
@@ -90,7 +94,7 @@ def test_only_the_task_reads_the_reward_rules() -> None:
             if isinstance(node, ast.Attribute) and node.attr in RULES:
                 readers.add(str(path.relative_to(ROOT)))
     assert readers <= RULE_READERS
-    assert "training/task.py" in readers
+    assert "training/learner/task.py" in readers
 
 
 # -- the Markov check bins and codes observations as the learner's encoder does ----------
@@ -103,9 +107,9 @@ def test_the_markov_check_observes_what_the_encoder_encodes(units: int, past: in
     from collections import Counter
 
     from snake_bullet.propagation import ShapeGraph
-    from training.config import EncodingConfig
-    from training.encoding import StateEncoder
-    from training.markov import ACTIONS, LIMIT_DEG, _reach, markov_details
+    from training.learner.config import EncodingConfig
+    from training.learner.encoding import StateEncoder
+    from training.study.markov import ACTIONS, LIMIT_DEG, _reach, markov_details
 
     encoder = StateEncoder(EncodingConfig(past=past), len(ACTIONS))
     graph = ShapeGraph((0,) * units, ACTIONS, LIMIT_DEG)
@@ -124,7 +128,7 @@ def test_the_markov_check_decodes_with_the_codec() -> None:
     the propagation register holds the same head changes, newest first.  Mutation
     tried: ``_decode`` returning the digits oldest first fails on the first history
     whose last two actions differ."""
-    from training.markov import ACTIONS, enumerate_histories
+    from training.study.markov import ACTIONS, enumerate_histories
 
     units = 4
     for state, recent in enumerate_histories(units, 3):
@@ -135,8 +139,8 @@ def test_the_markov_check_decodes_with_the_codec() -> None:
 def test_the_markov_check_derives_its_task_from_the_config() -> None:
     """``ACTIONS`` and ``LIMIT_DEG`` are the paper task's, read from ``TaskConfig``.
     Mutation tried: ``ACTIONS = (-5, 5)`` written out again fails the AST check."""
-    from training import markov
-    from training.config import TaskConfig
+    from training.learner.config import TaskConfig
+    from training.study import markov
 
     assert TaskConfig().actions_deg == markov.ACTIONS
     assert TaskConfig().joint_limit_deg == markov.LIMIT_DEG

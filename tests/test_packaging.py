@@ -28,10 +28,10 @@ _LINT = (
 )
 
 
-def _lint_imports(cwd: Path) -> subprocess.CompletedProcess[str]:
+def _lint_imports(cwd: Path, *flags: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONPATH": str(cwd)}
     return subprocess.run(
-        [sys.executable, "-c", _LINT, "--no-cache"],
+        [sys.executable, "-c", _LINT, "--no-cache", *flags],
         cwd=cwd,
         env=env,
         capture_output=True,
@@ -69,19 +69,42 @@ def test_layer_contracts_are_kept():
 
 @needs_linter
 @pytest.mark.parametrize(
-    ("module", "line"),
+    ("module", "line", "contract"),
     [
-        # Mutation: the physics layer imports the learner (the layers contract breaks).
-        ("snake_bullet/poses.py", "import training.config  # noqa\n"),
-        # Mutation: a learner module talks to pybullet itself (the forbidden contract).
-        ("training/encoding.py", "import pybullet  # noqa\n"),
+        # The physics layer imports the learner.
+        (
+            "snake_bullet/poses.py",
+            "import training.learner.config  # noqa\n",
+            "physics-below-training",
+        ),
+        # A learner module talks to pybullet itself.
+        ("training/learner/encoding.py", "import pybullet  # noqa\n", "training-no-pybullet"),
+        # The learner imports a study; a report imports the run layer above it.
+        (
+            "training/learner/encoding.py",
+            "import training.study.spaces  # noqa\n",
+            "training-layers",
+        ),
+        ("training/report/plots.py", "import training.run  # noqa\n", "training-layers"),
+        # The robot imports the physics above it.
+        (
+            "snake_bullet/robot/unit.py",
+            "import snake_bullet.sim.config  # noqa\n",
+            "snake-bullet-layers",
+        ),
+        # The cache builds a PyBullet world itself instead of asking the seam.
+        ("snake_bullet/cache/cost.py", "import snake_bullet.sim.world  # noqa\n", "engine-seam"),
+        # The cache imports an engine's library.
+        ("snake_bullet/cache/cost.py", "import pybullet  # noqa\n", "engines-in-sim"),
     ],
 )
-def test_layer_contracts_catch_a_violation(tmp_path: Path, module: str, line: str):
+def test_layer_contracts_catch_a_violation(tmp_path: Path, module: str, line: str, contract: str):
+    """Each planted import breaks the contract that names its rule."""
     tree = _copy_packages(tmp_path)
     path = tree / module
+    assert _lint_imports(tree, "--contract", contract).returncode == 0
     path.write_text(path.read_text() + line)
-    result = _lint_imports(tree)
+    result = _lint_imports(tree, "--contract", contract)
     assert result.returncode == 1, result.stdout + result.stderr
     assert "1 broken" in result.stdout
 

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from training.policy import boltzmann_choice, boltzmann_probabilities
+from training.learner.policy import boltzmann_choice, boltzmann_probabilities
 
 
 def test_probabilities_by_hand_t1():

@@ -10,31 +10,32 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import shutil
 
 import numpy as np
 import pytest
 
-from snake_bullet import primitives
-from snake_bullet.backends import CachedBackend, FullBackend, make_backend, reachable_pairs
-from snake_bullet.errors import CacheError, ConfigError
-from snake_bullet.fill import fill
-from snake_bullet.io import write_checked_arrays
-from snake_bullet.physics import MAX_SOLVER_ITERATIONS, PhysicsConfig
-from snake_bullet.poses import compose
-from snake_bullet.primitives import (
+from snake_bullet.backends import CachedBackend, FullBackend, make_backend
+from snake_bullet.cache import memo as primitives
+from snake_bullet.cache.fill import fill
+from snake_bullet.cache.memo import PrimitiveCache, physics_key
+from snake_bullet.cache.primitive import (
+    COLUMNS,
     DEFAULT_VALIDITY,
-    PrimitiveCache,
     Validity,
     canonical_pair,
     canonical_pairs,
     mirror_pair,
     mirror_value,
-    physics_key,
     simulate_primitive,
 )
-from snake_bullet.propagation import ShapeGraph
-from snake_bullet.unit import UnitSpec
-from snake_bullet.world import World
+from snake_bullet.errors import CacheError, ConfigError
+from snake_bullet.poses import compose
+from snake_bullet.propagation import ShapeGraph, reachable_pairs
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import MAX_SOLVER_ITERATIONS, PhysicsConfig
+from snake_bullet.sim.world import World
+from snake_bullet.storage import write_checked_arrays
 
 ACTIONS, LIMIT = (-5, 5), 25
 PHYSICS = PhysicsConfig()
@@ -169,13 +170,22 @@ def test_solver_iterations_beyond_the_bound_are_refused():
 
 
 def test_every_simulation_module_is_hashed():
-    """A new module on the simulation path must be added to SIMULATION_SOURCES."""
-    names = {path.name for path in primitives.SIMULATION_SOURCES}
-    assert {"friction.py", "world.py", "trajectory.py", "motion_primitive.py"} <= names
-    assert {"client.py", "poses.py", "physics.py"} <= names
-    # The memo's bookkeeping is not hashed: editing it must not discard filled caches.
-    assert "primitives.py" not in names
-    assert all(path.is_file() for path in primitives.SIMULATION_SOURCES)
+    """The hashed set is the simulation's import closure: the world, its friction, the
+    trajectory, the client, the physics config and what a primitive is."""
+    names = {
+        p.relative_to(primitives.PACKAGE_ROOT).as_posix() for p in primitives.simulation_sources()
+    }
+    assert {"sim/friction.py", "sim/world.py", "sim/trajectory.py", "cache/primitive.py"} <= names
+    assert {"sim/client.py", "poses.py", "sim/config.py", "errors.py"} <= names
+    # The memo's bookkeeping is not hashed: editing it must not discard filled caches;
+    # the robot package is hashed through its output, the URDF text.
+    assert not names & {"cache/memo.py", "cache/store.py", "cache/fill.py", "robot/generator.py"}
+
+
+def _package_copy(tmp_path):
+    root = tmp_path / "snake_bullet"
+    shutil.copytree(primitives.PACKAGE_ROOT, root, ignore=shutil.ignore_patterns("__pycache__"))
+    return root
 
 
 def test_a_code_change_gives_a_new_key(spec, tmp_path, monkeypatch):
@@ -183,15 +193,34 @@ def test_a_code_change_gives_a_new_key(spec, tmp_path, monkeypatch):
     changes the key; an unchanged copy does not.  Mutation: drop "source" from the key
     payload and this fails."""
     base = physics_key(spec, 2, PHYSICS)
-    sources = list(primitives.SIMULATION_SOURCES)
-    index = [p.name for p in sources].index("friction.py")
-    copy = tmp_path / "friction.py"
-    copy.write_text(sources[index].read_text(encoding="utf-8"), encoding="utf-8")
-    sources[index] = copy
-    monkeypatch.setattr(primitives, "SIMULATION_SOURCES", tuple(sources))
+    root = _package_copy(tmp_path)
+    monkeypatch.setattr(primitives, "PACKAGE_ROOT", root)
     assert physics_key(spec, 2, PHYSICS) == base  # the content is hashed, not the path
-    copy.write_text(copy.read_text(encoding="utf-8").replace("1.0 - 2.0", "1.0 - 2.00"))
+    friction = root / "sim" / "friction.py"
+    friction.write_text(friction.read_text(encoding="utf-8").replace("1.0 - 2.0", "1.0 - 2.00"))
     assert physics_key(spec, 2, PHYSICS) != base
+
+
+def test_a_new_module_on_the_simulation_path_changes_the_key(spec, tmp_path, monkeypatch):
+    """A helper the world starts to import (here from inside a function, as lazy imports
+    are) joins the hashed set and changes the key, with no list to update.  Mutation:
+    walk only module-level imports (``ast.iter_child_nodes``) and this fails."""
+    base = physics_key(spec, 2, PHYSICS)
+    root = _package_copy(tmp_path)
+    (root / "sim" / "helper.py").write_text("GAIN = 2.0\n", encoding="utf-8")
+    world = root / "sim" / "world.py"
+    text = world.read_text(encoding="utf-8")
+    marker = "    def _release(self) -> None:\n"
+    assert marker in text
+    world.write_text(
+        text.replace(marker, marker + "        from snake_bullet.sim import helper  # noqa: F401\n")
+    )
+    monkeypatch.setattr(primitives, "PACKAGE_ROOT", root)
+    names = {p.relative_to(root).as_posix() for p in primitives.simulation_sources()}
+    assert "sim/helper.py" in names
+    changed = physics_key(spec, 2, PHYSICS)
+    (root / "sim" / "helper.py").write_text("GAIN = 3.0\n", encoding="utf-8")
+    assert len({base, changed, physics_key(spec, 2, PHYSICS)}) == 3
 
 
 def test_a_pybullet_upgrade_gives_a_new_key(spec, monkeypatch):
@@ -285,7 +314,7 @@ def test_a_malformed_file_is_reported_and_rebuilt(spec, tmp_path, content):
     key = physics_key(spec, 2, PHYSICS)
     shapes = np.array([pair[0]], dtype=np.int16)
     targets = np.array([pair[1]], dtype=np.int16)
-    values = np.zeros((1, len(primitives.COLUMNS)))
+    values = np.zeros((1, len(COLUMNS)))
     arrays = {"shapes": shapes, "targets": targets, "values": values}
     meta = {"key": key}
     if content == "another-kind":

@@ -7,7 +7,6 @@ import itertools
 import numpy as np
 import pytest
 
-from snake_bullet.backends import reachable_pairs
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import (
     MAX_STATES,
@@ -17,6 +16,7 @@ from snake_bullet.propagation import (
     count_reachable,
     parse_action_string,
     propagate,
+    reachable_pairs,
     within_limit,
 )
 

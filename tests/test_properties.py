@@ -9,7 +9,7 @@ seconds.  What they pin down:
   ``urdf_text``, ``RobotConfig``/``load_config``, ``PhysicsConfig``), raises the
   package's own :class:`SnakeBulletError`, never a raw PyBullet, lxml, numpy or
   ``TypeError``;
-- :func:`training.encoding.bin_index` with the paper's edges puts every value in
+- :func:`training.learner.encoding.bin_index` with the paper's edges puts every value in
   exactly one region, agrees with ``numpy.histogram`` inside the edges, sends
   everything else (±inf, NaN) to "else", and is monotone in each axis.
 """
@@ -30,11 +30,11 @@ from hypothesis import strategies as st
 from pybullet_utils.bullet_client import BulletClient
 
 from snake_bullet.errors import SnakeBulletError
-from snake_bullet.generator import load_spec, urdf_text
-from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
-from snake_bullet.unit import UnitSpec
-from training.config import EncodingConfig, RobotConfig, load_config
-from training.encoding import StateEncoder, bin_index
+from snake_bullet.robot.generator import load_spec, urdf_text
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import FRICTION_MODELS, PhysicsConfig
+from training.learner.config import EncodingConfig, RobotConfig, load_config
+from training.learner.encoding import StateEncoder, bin_index
 
 BOUNDED = settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from snake_bullet.errors import CorruptFileError
-from training.config import load_config
-from training.encoding import StateEncoder
-from training.qtable import QTable
+from training.learner.config import load_config
+from training.learner.encoding import StateEncoder
+from training.learner.qtable import QTable
 
 TINY_BUDGET = 1e-9  # MiB: forces a sparse table for any size
 
@@ -157,7 +157,7 @@ def test_every_flipped_byte_is_detected(tmp_path, kind, mask):
 
 
 def test_other_kind_of_file_is_refused(tmp_path):
-    from snake_bullet.io import write_checked_arrays
+    from snake_bullet.storage import write_checked_arrays
 
     path = write_checked_arrays(
         tmp_path / "x.npz", {"dense": np.zeros(4)}, kind="checkpoint", version=1

@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from snake_bullet.backends import make_backend
+from snake_bullet.cache.memo import FORMAT, VERSION, PrimitiveCache
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import (
     CacheError,
@@ -34,16 +35,15 @@ from snake_bullet.errors import (
     SnakeBulletError,
     URDFError,
 )
-from snake_bullet.generator import load_spec, urdf_text
-from snake_bullet.io import read_checked_arrays
-from snake_bullet.physics import PhysicsConfig
-from snake_bullet.primitives import FORMAT, VERSION, PrimitiveCache
 from snake_bullet.propagation import parse_action_string
+from snake_bullet.robot.generator import load_spec, urdf_text
+from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import plan_targets
-from snake_bullet.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.storage import read_checked_arrays
 from training import run as run_module
 from training.cli import main
-from training.config import (
+from training.learner.config import (
     EncodingConfig,
     LearningConfig,
     RobotConfig,
@@ -51,9 +51,9 @@ from training.config import (
     TrainConfig,
     load_config,
 )
-from training.qtable import QTable
+from training.learner.qtable import QTable
+from training.learner.trainer import Trainer
 from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION, Interrupted, Run, train
-from training.trainer import Trainer
 
 
 def _load_table() -> Any:
@@ -311,7 +311,7 @@ def test_disk_full_is_one_line_and_exit_2(
 ):
     import errno
 
-    from snake_bullet import cache_store
+    from snake_bullet.cache import store as cache_store
 
     def full(path: Any, *args: Any, **kwargs: Any) -> None:
         raise OSError(errno.ENOSPC, "No space left on device", str(path))

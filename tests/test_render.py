@@ -11,9 +11,9 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from snake_bullet.cameras import grid_spacing, overview_camera
 from snake_bullet.errors import ConfigError
-from snake_bullet.render import (
+from snake_bullet.render.cameras import grid_spacing, overview_camera
+from snake_bullet.render.frames import (
     MAX_FRAMES,
     SceneRenderer,
     body_segments,
@@ -21,10 +21,10 @@ from snake_bullet.render import (
     subsample_indices,
     write_gif,
 )
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.unit import UnitSpec
 from training.cli import main
-from training.config import load_config
-from training.rendering import render_rollout_frames
+from training.learner.config import load_config
+from training.report.rendering import render_rollout_frames
 
 SPEC = UnitSpec()
 

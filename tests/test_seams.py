@@ -14,11 +14,11 @@ from fakes import FakeBackend, learner_config
 from snake_bullet.backends import Backend, CachedBackend, FullBackend, choose_backend
 from snake_bullet.errors import ConfigError, RunDirError
 from snake_bullet.poses import Pose
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.unit import UnitSpec
 from training.cli import main
-from training.config import RobotConfig, TrainConfig, load_config
+from training.learner.config import RobotConfig, TrainConfig, load_config
+from training.learner.trainer import Trainer
 from training.run import CHECKPOINT, Run
-from training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The members of the protocol (what a learner, a run or an env may call on a backend).
@@ -104,7 +104,7 @@ def _getattr_probes(path: Path) -> list[tuple[int, str]]:
 )
 def test_no_module_probes_a_backend_for_attributes(module: str) -> None:
     """Mutation tried: restoring ``getattr(getattr(trainer.backend, "cache", None),
-    "misses", 0)`` in ``training/sweep.py`` fails this for that module."""
+    "misses", 0)`` in ``training/study/sweep.py`` fails this for that module."""
     assert _getattr_probes(ROOT / module) == []
 
 

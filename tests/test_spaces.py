@@ -9,7 +9,7 @@ import pytest
 
 from snake_bullet.errors import ConfigError
 from training import cli
-from training.spaces import format_bytes, space_sizes, space_table
+from training.study.spaces import format_bytes, space_sizes, space_table
 
 
 @pytest.fixture
@@ -102,7 +102,7 @@ def test_cli_table(main, capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_cli_config(main, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    pytest.importorskip("training.config")
+    pytest.importorskip("training.learner.config")
     path = tmp_path / "four_actions.toml"
     path.write_text("[task]\nactions_deg = [-10, -5, 5, 10]\n", encoding="utf-8")
     assert main(["spaces", "--units", "9", "--config", str(path), "--json"]) == 0
@@ -123,7 +123,7 @@ def test_cli_unparsable_units(main, capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_cli_missing_config(main, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    pytest.importorskip("training.config")
+    pytest.importorskip("training.learner.config")
     assert main(["spaces", "--config", str(tmp_path / "nope.toml")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from snake_bullet.errors import ConfigError
-from training.config import CONFIG_DIR, TrainConfig, diff_configs, load_config
-from training.encoding import StateEncoder, bin_index
-from training.markov import enumerate_histories, markov_check
+from training.learner.config import CONFIG_DIR, TrainConfig, diff_configs, load_config
+from training.learner.encoding import StateEncoder, bin_index
+from training.study.markov import enumerate_histories, markov_check
 
 GRID = range(-25, 26, 5)
 

@@ -7,21 +7,21 @@ from pathlib import Path
 
 import pytest
 
+from snake_bullet.cache.cost import MS_AT_9
 from snake_bullet.errors import ConfigError
-from snake_bullet.feasibility import MS_AT_9
-from training.aliasing import aliasing_counts
 from training.cli import main
-from training.config import load_config
-from training.sweep import Sweep
-from training.sweep_cells import Cell, plan_cells, study_pasts
-from training.sweep_cost import check_grid
-from training.sweep_results import (
+from training.learner.config import load_config
+from training.report.sweep_results import (
     BASE_COLUMNS,
     mean_interval,
     read_results,
     summarize,
     summary_markdown,
 )
+from training.study.aliasing import aliasing_counts
+from training.study.sweep import Sweep
+from training.study.sweep_cells import Cell, plan_cells, study_pasts
+from training.study.sweep_cost import check_grid
 
 
 def test_study_pasts_is_the_issues_grid() -> None:
@@ -145,14 +145,14 @@ def test_cost_estimate_of_a_grid() -> None:
     assert est["max_agent_steps"] == 4 * 100 * 400
     # reachable (shape, target) pairs from straight: N = 7 -> 1100, N = 9 -> 4108
     assert est["primitives_per_n"] == {7: 1100, 9: 4108}
-    # The one fill cost model (snake_bullet.feasibility): N <= 9 costs MS_AT_9 per
+    # The one fill cost model (snake_bullet.cache.cost): N <= 9 costs MS_AT_9 per
     # primitive, one primitive per mirror couple.
     assert est["cold_fill_cpu_hours"] == pytest.approx((1100 + 4108) / 2 * MS_AT_9 / 1000 / 3600)
 
 
 def test_study_figures_per_encoding_and_goal(study, tmp_path: Path) -> None:
     """Each (encoding, goal) is drawn apart, with its threshold figure; never mixed."""
-    from training.plots_sweep import plot_sweep
+    from training.report.plots_sweep import plot_sweep
 
     out, _ = study
     figures = plot_sweep(out, figures=tmp_path / "figs")

@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pytest
 
-import training.sweep_cells as cells_module
+import training.study.sweep_cells as cells_module
 from snake_bullet.errors import ConfigError, RunDirError
 from training.cli import main
-from training.config import load_config
-from training.metrics import learning_window
-from training.sweep import Sweep
-from training.sweep_cells import Cell, plan_cells
-from training.sweep_results import COLUMNS, read_results
+from training.learner.config import load_config
+from training.learner.metrics import learning_window
+from training.report.sweep_results import COLUMNS, read_results
+from training.study.sweep import Sweep
+from training.study.sweep_cells import Cell, plan_cells
 
 TINY = {"units": [2], "pasts": [0, 1], "seeds": [0], "trials": 30}
 
@@ -97,8 +97,8 @@ def test_a_failing_cell_keeps_the_others_and_is_reported(tmp_path: Path, monkeyp
 def test_results_csv_columns_and_values(tiny) -> None:
     """Each row's metrics are those of the same cell trained again on its own. Mutation
     tried: ``success_rate_last10`` as ``1 - rate`` in ``history_metrics``."""
-    from training.metrics import tail_length
-    from training.trainer import Trainer
+    from training.learner.metrics import tail_length
+    from training.learner.trainer import Trainer
 
     out, cache, _ = tiny
     with (out / "results.csv").open(newline="") as handle:
@@ -149,7 +149,7 @@ def test_directory_with_another_config_is_refused(tiny) -> None:
 
 
 def test_figures_are_small_pngs(tiny, tmp_path: Path) -> None:
-    from training.plots_sweep import plot_sweep
+    from training.report.plots_sweep import plot_sweep
 
     out, _, _ = tiny
     figures = plot_sweep(out, figures=tmp_path / "figs")

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from training.sweep_results import COLUMNS, results_csv
-from training.threshold import effects_markdown, main, paired_step, threshold_effects
+from training.report.sweep_results import COLUMNS, results_csv
+from training.study.threshold import effects_markdown, main, paired_step, threshold_effects
 
 NOISE = {0: 0.00, 1: 0.05, 2: -0.03}
 

@@ -9,10 +9,10 @@ from collections import Counter
 import pytest
 
 from training.cli import main
-from training.config import load_config
-from training.qtable import QTable
-from training.task import OUTCOMES
-from training.trainer import Trainer
+from training.learner.config import load_config
+from training.learner.qtable import QTable
+from training.learner.task import OUTCOMES
+from training.learner.trainer import Trainer
 
 TINY = ["--units", "3", "--past", "2", "--trials", "40", "--checkpoint-every", "10"]
 
@@ -119,11 +119,15 @@ def test_resume_refuses_a_checkpoint_from_another_config(tmp_path, cache, capsys
     ],
 )
 def test_the_fill_choice_follows_the_pair_count(units, overrides, expected) -> None:
-    from training.task import PREFILL_MAX_PAIRS, reachable_pairs_to_prefill
+    from snake_bullet.propagation import reachable_pair_count
+    from training.learner.task import PREFILL_MAX_PAIRS, should_prefill
 
     config = load_config(**{"robot.units": units, **overrides})
-    assert reachable_pairs_to_prefill(config) == expected
-    assert expected is None or expected <= PREFILL_MAX_PAIRS
+    assert should_prefill(config) is (expected is not None)
+    if expected is not None:
+        task = config.task
+        assert reachable_pair_count(task.shape(units), task.actions_deg, 25) == expected
+        assert expected <= PREFILL_MAX_PAIRS
 
 
 @pytest.mark.parametrize(

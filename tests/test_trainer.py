@@ -15,12 +15,12 @@ import pytest
 from fakes import SteeringBackend, constant_backend, learner_config, steering_trainer
 
 from snake_bullet.errors import CorruptFileError
-from snake_bullet.io import read_checked_arrays, write_checked_arrays
 from snake_bullet.poses import compose
-from training.encoding import StateEncoder, goal_observation
-from training.policy import boltzmann_choice
-from training.qtable import QTable
-from training.task import (
+from snake_bullet.storage import read_checked_arrays, write_checked_arrays
+from training.learner.encoding import StateEncoder, goal_observation
+from training.learner.policy import boltzmann_choice
+from training.learner.qtable import QTable
+from training.learner.task import (
     OUTCOMES,
     PENALTY_DIRECTION,
     PENALTY_JOINT,
@@ -29,7 +29,7 @@ from training.task import (
     ReachTask,
     make_graph,
 )
-from training.trainer import Trainer
+from training.learner.trainer import Trainer
 
 TINY_BUDGET = 1e-9
 #: p = 0 and one angle bin [-30°, 30°]: the next state does not depend on the action.

@@ -9,10 +9,10 @@ import pytest
 
 from snake_bullet.errors import ConfigError
 from training.cli import main
-from training.config import load_config
-from training.qtable import QTable
-from training.task import OUTCOMES
-from training.transfer import check_applies, target_config
+from training.learner.config import load_config
+from training.learner.qtable import QTable
+from training.learner.task import OUTCOMES
+from training.study.transfer import check_applies, target_config
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +89,7 @@ def test_an_initial_shape_does_not_transfer() -> None:
 def test_the_transfer_study_trains_once_and_compares_with_native(tmp_path, capsys) -> None:
     """Sources at N = 3 and 5 (one p for both), each rolled out on both bodies; a second
     call reuses the finished runs instead of training again."""
-    from training import transfer_study
+    from training.study import transfer_study
 
     out, cache = tmp_path / "transfer", str(tmp_path / "cache")
     argv = ["--units", "3,5", "--seeds", "1", "--trials", "20", "--episodes", "3", "--past", "4"]

@@ -13,8 +13,8 @@ import yourdfpy
 from pybullet_utils.bullet_client import BulletClient
 
 from snake_bullet.errors import ConfigError, SnakeBulletError, URDFError
-from snake_bullet.generator import load_spec, urdf_text, validate_units, write_urdf
-from snake_bullet.unit import UnitSpec
+from snake_bullet.robot.generator import load_spec, urdf_text, validate_units, write_urdf
+from snake_bullet.robot.unit import UnitSpec
 
 UNITS = (1, 2, 3, 9, 30)
 GOLDEN = Path(__file__).resolve().parents[1] / "urdf" / "snake_9.urdf"

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from snake_bullet import generator, unit, urdf_memo
-from snake_bullet.generator import urdf_text
-from snake_bullet.unit import UnitSpec, default_unit_path
+from snake_bullet.robot import generator, unit, urdf_memo
+from snake_bullet.robot.generator import urdf_text
+from snake_bullet.robot.unit import UnitSpec, default_unit_path
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -99,8 +99,8 @@ def test_a_bad_file_is_never_remembered(cache: Path, tmp_path: Path) -> None:
 def test_a_warm_process_never_imports_yourdfpy(cache: Path) -> None:
     script = (
         "import sys\n"
-        "from snake_bullet.unit import UnitSpec\n"
-        "from snake_bullet.generator import urdf_text\n"
+        "from snake_bullet.robot.unit import UnitSpec\n"
+        "from snake_bullet.robot.generator import urdf_text\n"
         "spec = UnitSpec.from_urdf()\n"
         "print(len(urdf_text(spec, 9)), 'yourdfpy' in sys.modules)\n"
     )
@@ -122,7 +122,7 @@ def test_a_unit_without_one_joint_is_refused_before_yourdfpy(tmp_path: Path) -> 
     broken.write_text("<robot name='x'><link name='a'/></robot>")
     script = (
         "import sys\n"
-        "from snake_bullet.unit import UnitSpec\n"
+        "from snake_bullet.robot.unit import UnitSpec\n"
         "from snake_bullet.errors import URDFError\n"
         f"try:\n    UnitSpec.from_urdf({str(broken)!r})\n"
         "except URDFError as exc:\n    print(exc)\n"

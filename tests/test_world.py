@@ -12,7 +12,6 @@ from dataclasses import replace
 import pytest
 
 from snake_bullet.errors import ConfigError
-from snake_bullet.physics import PhysicsConfig
 from snake_bullet.rollout import (
     BOUNCING_GAIT_40,
     body_frame_displacement,
@@ -22,7 +21,8 @@ from snake_bullet.rollout import (
     rollout,
     summarize,
 )
-from snake_bullet.world import World
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.world import World
 
 YAWS = (0.0, 0.5, 0.79, 2.0, 3.0)
 #: N = 5 over 20 bouncing steps: ~0.05 m and ~0.24 rad, cheap (~0.2 s a rollout).
@@ -157,7 +157,7 @@ class _WorldWithVisuals(World):
 
 @pytest.mark.parametrize("units", [3, 9])
 def test_skipping_visual_shapes_leaves_every_primitive_bit_identical(units):
-    from snake_bullet.primitives import simulate_primitive
+    from snake_bullet.cache.primitive import simulate_primitive
 
     zigzag = tuple(5 * (-1) ** i for i in range(units))
     pairs = [((0,) * units, (5,) + (0,) * (units - 1)), (zigzag, (0, *zigzag[:-1]))]

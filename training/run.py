@@ -17,7 +17,7 @@ same history as an uninterrupted run.
 Why one module of ~420 lines: the run directory's layout, its checkpoint writer and
 the train/evaluate drivers share the same invariants (what a crash may leave, what a
 resume compares); ``evaluate --units M`` (transfer) already lives in
-:mod:`training.transfer`.
+:mod:`training.study.transfer`.
 """
 
 from __future__ import annotations
@@ -35,23 +35,23 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from snake_bullet import fill
+from snake_bullet.cache import fill
+from snake_bullet.cache.cost import check_feasible
+from snake_bullet.cache.fill import default_jobs
 from snake_bullet.errors import RunDirError
-from snake_bullet.feasibility import check_feasible
-from snake_bullet.fill import default_jobs
-from snake_bullet.io import (
+from snake_bullet.storage import (
     atomic_write_text,
     check_writable_dir,
     check_writable_file,
     read_checked_arrays,
     write_checked_arrays,
 )
-from training import plots
-from training.config import TrainConfig, diff_configs, load_config
-from training.metrics import outcome_counts, rate_per, success_rate_last
-from training.qtable import QTable
-from training.task import OUTCOMES, SUCCESS, reachable_pairs_to_prefill
-from training.trainer import History, Trainer
+from training.learner.config import TrainConfig, diff_configs, load_config
+from training.learner.metrics import outcome_counts, rate_per, success_rate_last
+from training.learner.qtable import QTable
+from training.learner.task import OUTCOMES, SUCCESS, should_prefill
+from training.learner.trainer import History, Trainer
+from training.report import plots
 
 CHECKPOINT = "checkpoint.sbc"
 CHECKPOINT_KIND, CHECKPOINT_VERSION = "checkpoint", 1
@@ -314,7 +314,7 @@ def train(
     On the cached backend missing primitives are simulated by ``jobs`` workers
     (default: all cores) and journaled as they come: all reachable pairs first with
     ``prefill``, else only those the run reaches, on demand.  ``None`` chooses by the
-    pair count (:func:`training.task.reachable_pairs_to_prefill`; docs/cache.md
+    pair count (:func:`training.learner.task.should_prefill`; docs/cache.md
     compares the two).
     """
     check_train_feasible(config, jobs)
@@ -324,7 +324,7 @@ def train(
         if resume:
             run.load_checkpoint(trainer)
         if prefill is None:
-            prefill = reachable_pairs_to_prefill(config) is not None
+            prefill = should_prefill(config)
         if prefill and config.backend == "cached":
             prefill_cache(trainer, jobs)
         if not resume:  # only now: a failed start (cache, physics) leaves nothing behind
@@ -406,8 +406,8 @@ def evaluate(
         greedy = trainer.greedy_rollout()  # once, for the figure, the summary and the GIF
         summary = run.write_evaluation(trainer, greedy=greedy)
         if gif is not None:
-            from snake_bullet.render import write_gif
-            from training.rendering import render_rollout_frames
+            from snake_bullet.render.frames import write_gif
+            from training.report.rendering import render_rollout_frames
 
             write_gif(
                 render_rollout_frames(config, greedy["poses"], greedy["shapes"]),

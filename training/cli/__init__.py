@@ -36,8 +36,28 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+#: What ``snake-bullet --help`` says the tool is for.
+DESCRIPTION = (
+    "Generate modular snake robots of any length from one unit, simulate them headless "
+    "(PyBullet by default), and train them with Q-learning with propagation of motion: "
+    "only the head joint learns, and every other joint copies its predecessor's change "
+    "one step later."
+)
+
+
+def package_version() -> str:
+    """The installed distribution's version (``unknown`` when run from a bare tree)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("snake-bullet")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="snake-bullet", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="snake-bullet", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"training.cli.{name}").add_parser(sub)
@@ -52,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("snake-bullet: interrupted", file=sys.stderr)
         return 130
     args = parser.parse_args(list(argv) if argv is not None else None)
-    from snake_bullet.fill import Terminated, sigterm_as_interrupt
+    from snake_bullet.interrupts import Terminated, sigterm_as_interrupt
 
     try:
         with sigterm_as_interrupt():  # SIGTERM stops like Ctrl-C: pools shut down, one line

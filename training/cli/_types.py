@@ -76,7 +76,7 @@ def directory(text: str) -> str:
 
 def writable_directory(text: str) -> str:
     """A folder the command can write into, checked now, before any expensive work."""
-    from snake_bullet.io import check_writable_dir
+    from snake_bullet.storage import check_writable_dir
 
     directory(text)
     try:
@@ -90,7 +90,7 @@ def writable_directory(text: str) -> str:
 
 def writable_file(text: str) -> str:
     """A file path the command can write (atomically), checked before any expensive work."""
-    from snake_bullet.io import check_writable_file
+    from snake_bullet.storage import check_writable_file
 
     directory(str(Path(text).parent))
     try:

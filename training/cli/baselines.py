@@ -61,15 +61,15 @@ def add_parser(subparsers: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from snake_bullet.errors import ConfigError, expected
-    from snake_bullet.io import atomic_write_text
-    from training.baselines import (
+    from snake_bullet.storage import atomic_write_text
+    from training.learner.config import load_config
+    from training.study.baselines import (
         MAX_WHOLE_BODY_UNITS,
         baselines_csv,
         baselines_markdown,
         gait_grid_markdown,
         run_baselines,
     )
-    from training.config import load_config
 
     bad = [n for n in args.whole_body_units if n > MAX_WHOLE_BODY_UNITS]
     if bad:

@@ -40,9 +40,9 @@ def add_parser(sub: Any) -> None:
 
 def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
     """The config and its cache, after the feasibility check (which builds no graph)."""
-    from snake_bullet.feasibility import check_feasible
-    from snake_bullet.primitives import PrimitiveCache
-    from training.config import load_config
+    from snake_bullet.cache.cost import check_feasible
+    from snake_bullet.cache.memo import PrimitiveCache
+    from training.learner.config import load_config
 
     config = load_config(args.config, **{"robot.units": args.units})
     task = config.task
@@ -56,20 +56,21 @@ def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
 def _fill(args: argparse.Namespace) -> int:
     import time
 
-    from snake_bullet import fill
-    from training.task import make_graph
+    from snake_bullet.cache import fill
+    from snake_bullet.propagation import reachable_pairs
+    from training.learner.task import make_graph
 
     if args.executor == "ray":
-        from snake_bullet.fill_ray import import_ray
+        from snake_bullet.cache.fill_ray import import_ray
 
         import_ray()  # the install hint before any work
     config, cache = _setup(args, args.jobs)
     try:
         graph = make_graph(config)
         start = time.perf_counter()
-        pairs = fill.reachable_pairs(graph)
+        pairs = reachable_pairs(graph)
         if args.executor == "ray":
-            from snake_bullet.fill_ray import ray_fill
+            from snake_bullet.cache.fill_ray import ray_fill
 
             simulated = ray_fill(
                 cache, pairs, address=args.address, cpus=args.jobs, shard_size=args.shard_size
@@ -91,9 +92,9 @@ def _fill(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from snake_bullet.fill import reachable_pairs
-    from snake_bullet.primitives import canonical_pairs
-    from training.task import make_graph
+    from snake_bullet.cache.fill import reachable_pairs
+    from snake_bullet.cache.primitive import canonical_pairs
+    from training.learner.task import make_graph
 
     config, cache = _setup(args, 1)
     pairs = reachable_pairs(make_graph(config))

@@ -69,7 +69,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _transfer(args: argparse.Namespace) -> int:
-    from training.transfer import transfer
+    from training.study.transfer import transfer
 
     if args.gif:
         raise ConfigError("--gif: only for the run's own greedy rollout (without --units)")

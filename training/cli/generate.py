@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from snake_bullet.errors import ConfigError
-from snake_bullet.generator import load_spec, urdf_text, write_urdf
+from snake_bullet.robot.generator import load_spec, urdf_text, write_urdf
 from training.cli._types import positive_float, positive_int, writable_file
 
 

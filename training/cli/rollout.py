@@ -9,9 +9,9 @@ import sys
 from typing import Any
 
 from snake_bullet.backends import BACKENDS, choose_backend
-from snake_bullet.physics import FRICTION_MODELS, PhysicsConfig
+from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import rollout, summarize
-from snake_bullet.unit import UnitSpec
+from snake_bullet.sim.config import FRICTION_MODELS, PhysicsConfig
 from training.cli._types import (
     finite_float,
     positive_float,
@@ -88,7 +88,7 @@ def _simulate(
 def _write_gif(
     args: argparse.Namespace, spec: UnitSpec, result: dict[str, list[list[float]]]
 ) -> None:
-    from snake_bullet.render import render_frames, write_gif
+    from snake_bullet.render.frames import render_frames, write_gif
 
     frames = render_frames(spec, args.units, result["head"], result["joints"])
     path = write_gif(frames, args.gif)

@@ -33,14 +33,14 @@ def add_parser(subparsers: Any) -> None:
 
 def _region_counts(path: str | None) -> tuple[int, int, int]:
     """(position regions, angle regions, actions): the paper's unless a config is given."""
-    from training.spaces import PAPER_ACTIONS, PAPER_ANGLE_REGIONS, PAPER_POSITION_REGIONS
+    from training.study.spaces import PAPER_ACTIONS, PAPER_ANGLE_REGIONS, PAPER_POSITION_REGIONS
 
     if path is None:
         return PAPER_POSITION_REGIONS, PAPER_ANGLE_REGIONS, PAPER_ACTIONS
     try:
-        from training.config import load_config
+        from training.learner.config import load_config
     except ImportError as exc:  # pragma: no cover - only while the module is missing
-        raise ConfigError(f"--config needs training.config: {exc}") from None
+        raise ConfigError(f"--config needs training.learner.config: {exc}") from None
     cfg = load_config(path)
     enc = cfg.encoding
     return (
@@ -51,7 +51,7 @@ def _region_counts(path: str | None) -> tuple[int, int, int]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from training.spaces import format_bytes, space_table
+    from training.study.spaces import format_bytes, space_table
 
     rows = space_table(args.units, *_region_counts(args.config))
     if args.json:

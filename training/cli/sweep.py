@@ -93,10 +93,10 @@ def _names(text: str) -> tuple[str, ...]:
 
 def _run(args: argparse.Namespace) -> int:
     from snake_bullet.errors import ConfigError, expected
-    from training.config import load_config
-    from training.sweep import Sweep, import_ray
-    from training.sweep_cells import ALIASING_EPISODES, plan_cells, study_pasts
-    from training.sweep_results import summary_markdown
+    from training.learner.config import load_config
+    from training.report.sweep_results import summary_markdown
+    from training.study.sweep import Sweep, import_ray
+    from training.study.sweep_cells import ALIASING_EPISODES, plan_cells, study_pasts
 
     if args.executor == "ray":
         import_ray()  # fail fast with the install hint, before any work
@@ -141,8 +141,8 @@ def _run(args: argparse.Namespace) -> int:
     )
     print(f"results: {os.path.join(args.out, 'results.csv')}")
     if not args.no_plots:
-        from training.plots_sweep import plot_sweep
-        from training.sweep_results import read_results
+        from training.report.plots_sweep import plot_sweep
+        from training.report.sweep_results import read_results
 
         figures = plot_sweep(
             args.out, read_results(sweep.results_path), args.figures, args.figure_prefix

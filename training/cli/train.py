@@ -25,7 +25,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
 
 def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
     from snake_bullet.backends import choose_backend
-    from training.config import load_config
+    from training.learner.config import load_config
 
     config = load_config(
         args.config,
@@ -90,7 +90,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from training.config import load_config
+    from training.learner.config import load_config
 
     out = args.out
     if args.resume and out and args.config is None and (Path(out) / "config.toml").is_file():

@@ -1,6 +1,6 @@
 """``SnakeBullet/Reach-v0``: the paper's goal-reaching task (§6) as a Gymnasium env.
 
-The env is a thin shell around :class:`training.task.ReachTask`, the same
+The env is a thin shell around :class:`training.learner.task.ReachTask`, the same
 stepper the trainer's greedy rollout uses, so rewards, penalties and the
 propagation of motion are those of the learner, bit for bit.
 """
@@ -16,11 +16,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from snake_bullet.cameras import CAMERAS
 from snake_bullet.errors import ConfigError, expected
-from training.config import TrainConfig
-from training.encoding import StateEncoder, bin_index
-from training.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
+from snake_bullet.render.cameras import CAMERAS
+from training.learner.config import TrainConfig
+from training.learner.encoding import StateEncoder, bin_index
+from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
 
 OBS_MODES = ("paper", "continuous")
 #: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
@@ -91,7 +91,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     ## Arguments
     ``None`` keeps the value of ``config`` (by default the paper's
-    :class:`~training.config.TrainConfig`).
+    :class:`~training.learner.config.TrainConfig`).
 
     | argument | default | description |
     |----------|---------|-------------|
@@ -262,8 +262,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     # -- rendering ----------------------------------------------------------------------
     def _scene(self) -> Any:
         if self._renderer is None:
-            from snake_bullet.cameras import area_around, goal_points, grid_spacing, overview_camera
-            from snake_bullet.render import SceneRenderer, body_segments
+            from snake_bullet.render.cameras import (
+                area_around,
+                goal_points,
+                grid_spacing,
+                overview_camera,
+            )
+            from snake_bullet.render.frames import SceneRenderer, body_segments
 
             cfg = self.config
             r = cfg.task.goal_radius
@@ -295,7 +300,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
                 'pass render_mode="rgb_array" to gymnasium.make'
             )
             return None
-        from snake_bullet.cameras import follow_camera, overview_camera
+        from snake_bullet.render.cameras import follow_camera, overview_camera
 
         scene = self._scene()
         measured = self.task.backend.measured_body()

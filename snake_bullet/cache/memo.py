@@ -1,0 +1,281 @@
+"""The exact motion-primitive memo (docs/cache.md#why-it-is-exact).
+
+On flat homogeneous ground, with rotation-invariant friction and a prescribed
+joint trajectory, the body is at rest at the end of every control step, so a
+step is a rigid displacement ``(dx, dy, dyaw)`` in the head frame that depends
+only on the start shape and the target shape.  The memo stores it per
+``(shape, target)`` pair, integer degrees, filled on demand from the full
+PyBullet world and persisted next to a hash of everything that affects the
+physics.  A changed parameter means a different file, never a stale hit.  The
+files (a checked base plus an append-only journal) are
+:mod:`snake_bullet.cache.store`'s job; simulating many pairs (pools, on demand,
+the prefill) is :mod:`snake_bullet.cache.fill`'s.
+
+What a primitive is (its simulation, its validity criterion, its mirror image) lives in
+:mod:`snake_bullet.cache.primitive`, which is hashed into the key; this module's
+bookkeeping is not, so editing how the memo is kept never discards a filled cache.  A
+pair whose drift exceeds the bounds is refused, whether it was just simulated or read
+from disk; the bounds are part of the key.  ``native`` friction is refused outright:
+its friction directions depend on the world heading (docs/physics.md, table R), so a
+displacement measured at one heading is wrong at another.
+
+The key (:func:`physics_key`) covers the URDF, the physics, the validity bounds, the
+source text of the simulation modules (:func:`simulation_sources`) and the PyBullet
+version, so an edit to the simulator or an upgrade never serves old primitives.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from snake_bullet.cache.primitive import (
+    COLUMNS,
+    DEFAULT_VALIDITY,
+    PROTOCOL,
+    Key,
+    Shape,
+    Validity,
+    Value,
+    canonical_pair,
+    mirror_value,
+    simulate_primitive,
+)
+from snake_bullet.cache.sources import PACKAGE_ROOT, import_closure
+from snake_bullet.cache.store import CacheStore
+from snake_bullet.errors import CacheError
+from snake_bullet.poses import Pose
+from snake_bullet.robot.generator import urdf_text
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.storage import default_cache_dir
+
+__all__ = [
+    "CACHE_FRICTION",
+    "FORMAT",
+    "SIMULATION_ENTRIES",
+    "VERSION",
+    "PrimitiveCache",
+    "cache_file",
+    "physics_key",
+    "pybullet_version",
+    "simulation_source",
+    "simulation_sources",
+]
+
+FORMAT = "primitives"
+VERSION = 2
+#: The one friction model whose primitives are exact (rotation invariant).
+CACHE_FRICTION = "coulomb"
+
+#: Where a primitive's simulation starts; the hashed sources are their import closure
+#: (:func:`snake_bullet.cache.sources.import_closure`), read off the code, so a module
+#: the simulation starts to use changes the key without anyone listing it.
+SIMULATION_ENTRIES = ("snake_bullet.cache.primitive", "snake_bullet.sim.world")
+
+
+def simulation_sources(root: Path | None = None) -> tuple[Path, ...]:
+    """Every module whose code changes what a primitive is (the URDF text is hashed as
+    such, so the robot package is covered through its output)."""
+    return import_closure(SIMULATION_ENTRIES, PACKAGE_ROOT if root is None else root)
+
+
+def simulation_source(root: Path | None = None) -> str:
+    """The text of every simulation module, each prefixed by its path in the package."""
+    root = PACKAGE_ROOT if root is None else root
+    return "".join(
+        f"== {path.relative_to(root).as_posix()}\n{path.read_text(encoding='utf-8')}"
+        for path in simulation_sources(root)
+    )
+
+
+def pybullet_version() -> str:
+    return metadata.version("pybullet")
+
+
+def physics_key(
+    spec: UnitSpec, units: int, physics: PhysicsConfig, validity: Validity = DEFAULT_VALIDITY
+) -> str:
+    """Hash of everything that changes a primitive or its acceptance: URDF text, physics,
+    validity bounds, simulation source, PyBullet version, protocol and format."""
+    payload = json.dumps(
+        {
+            "urdf": urdf_text(spec, units),
+            "physics": physics.as_dict(),
+            "validity": validity.as_dict(),
+            "source": hashlib.sha256(simulation_source().encode()).hexdigest(),
+            "pybullet": pybullet_version(),
+            "protocol": PROTOCOL,
+            "version": VERSION,
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(payload.encode()).hexdigest()
+
+
+def cache_file(directory: Path, units: int, key: str) -> Path:
+    """Where the primitives of ``units`` under ``key`` live in ``directory``."""
+    return directory / f"primitives-N{units}-{key[:16]}.sbc"
+
+
+class PrimitiveCache:
+    """In-memory memo with atomic, checksummed persistence.
+
+    ``entries`` holds canonical pairs only (:func:`canonical_pair`); :meth:`get` and
+    :meth:`missing` take any pair.
+    """
+
+    def __init__(
+        self,
+        spec: UnitSpec,
+        units: int,
+        physics: PhysicsConfig,
+        cache_dir: str | os.PathLike[str] | None = None,
+        validity: Validity = DEFAULT_VALIDITY,
+        notify: Callable[[str], None] | None = None,
+    ) -> None:
+        if physics.friction != CACHE_FRICTION:
+            raise CacheError(
+                f"the primitive cache needs rotation-invariant friction: expected friction "
+                f"{CACHE_FRICTION!r}, got {physics.friction!r} (its motion depends on the world "
+                "heading); use --backend full"
+            )
+        self.spec, self.units, self.physics = spec, units, physics
+        self.validity = validity
+        self.key = physics_key(spec, units, physics, validity)
+        directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+        self.path = cache_file(directory, units, self.key)
+        self.notify = notify or (lambda message: print(message, file=sys.stderr))
+        self.entries: dict[Key, Value] = {}
+        self.dirty = False
+        self._world: Any = None
+        self.misses = 0
+        self.store = CacheStore(
+            self.path,
+            kind=FORMAT,
+            version=VERSION,
+            key=self.key,
+            units=units,
+            width=len(COLUMNS),
+            meta={
+                "physics": physics.as_dict(),
+                "validity": validity.as_dict(),
+                "columns": list(COLUMNS),
+            },
+            notify=self.notify,
+        )
+        self._unflushed: list[tuple[Key, Value]] = []
+        self._load()
+
+    # -- persistence (snake_bullet.cache.store: checked base file + journal) -----------
+    def _load(self) -> None:
+        entries, rewrite = self.store.load()
+        if any(canonical_pair(k)[1] for k in entries):
+            self.notify(
+                f"primitive cache {self.path} is corrupted (holds a non-canonical mirror "
+                "pair); rebuilding it"
+            )
+            entries, rewrite = {}, True
+        self.entries.update(entries)  # type: ignore[arg-type]
+        self.dirty = rewrite and bool(self.path.exists() or entries)
+
+    def flush(self) -> None:
+        """Journal the entries added since the last flush (one fsync); cheap, crash-safe."""
+        if self._unflushed:
+            self.store.append(self._unflushed)
+            self._unflushed = []
+
+    def poll(self) -> int:
+        """Adopt primitives other processes sharing this cache have journaled; how many."""
+        new = {
+            k: v
+            for k, v in self.store.poll().items()
+            if k not in self.entries and not canonical_pair(k)[1]
+        }
+        self.entries.update(new)  # type: ignore[arg-type]
+        return len(new)
+
+    def save(self) -> Path | None:
+        """Fold the journal into the base file if anything changed (atomic, checksummed)."""
+        if not self.dirty:
+            return None
+        self._unflushed = []
+        self.entries.update(self.store.compact(self.entries))  # type: ignore[arg-type]
+        self.dirty = False
+        return self.path
+
+    # -- lookups ------------------------------------------------------------------
+    def _check(self, key: Key, value: Value) -> None:
+        """The validity criterion, applied to fresh and loaded entries alike."""
+        if not self.validity.accepts(value):
+            v = self.validity
+            raise CacheError(
+                f"the step {key[0]} -> {key[1]} is not a rigid-motion primitive with these "
+                f"physics: {v.coast_duration:g} s after it the head still drifts "
+                f"{value[4]:.3g} m and turns {math.degrees(value[5]):.3g}° (cache limits "
+                f"{v.max_drift:g} m, {math.degrees(v.max_turn):.3g}°); raise "
+                "physics.solver_iterations(_per_unit) or use --backend full"
+            )
+
+    def get(self, shape: Shape, target: Shape) -> Pose:
+        """The head-frame displacement of one step, simulating it on a miss."""
+        key, mirrored = canonical_pair((shape, target))
+        value = self.entries.get(key)
+        if value is None:
+            if self._world is None:
+                from snake_bullet.sim.engines import make_world
+
+                self._world = make_world(self.units, self.spec, self.physics)
+            value = simulate_primitive(self._world, key[0], key[1], self.validity.coast_duration)
+            self.misses += 1
+            self.add([(key, value)])
+        else:
+            self._check(key, value)
+        if mirrored:
+            value = mirror_value(value)
+        return value[0], value[1], value[2]
+
+    def missing(self, pairs: Iterable[Key]) -> list[Key]:
+        """The canonical pairs still to simulate for ``pairs``, each once, in order."""
+        todo: dict[Key, None] = {}
+        for pair in pairs:
+            key = canonical_pair(pair)[0]
+            if key not in self.entries:
+                todo[key] = None
+        return list(todo)
+
+    def add(self, results: Iterable[tuple[Key, Value]]) -> None:
+        for pair, value in results:
+            key, mirrored = canonical_pair(pair)
+            stored = mirror_value(value) if mirrored else value
+            self._check(key, stored)
+            self.entries[key] = stored
+            self._unflushed.append((key, stored))
+            self.dirty = True
+        self.flush()
+
+    def max_residual(self) -> float:
+        """Largest link speed at a step end (m/s), for information."""
+        return max((v[3] for v in self.entries.values()), default=0.0)
+
+    def worst_drift(self) -> tuple[float, float]:
+        """Largest coast drift (m) and turn (rad) over the entries."""
+        drift = max((v[4] for v in self.entries.values()), default=0.0)
+        turn = max((v[5] for v in self.entries.values()), default=0.0)
+        return drift, turn
+
+    def close(self) -> None:
+        self.flush()
+        if self._world is not None:
+            self._world.close()
+            self._world = None
+
+    def __len__(self) -> int:
+        return len(self.entries)

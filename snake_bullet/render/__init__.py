@@ -1,0 +1,1 @@
+"""Pictures of a body: offscreen frames, GIFs and camera geometry."""

@@ -1,0 +1,1 @@
+"""Physics: the physics config, friction laws, joint trajectory and the engines."""

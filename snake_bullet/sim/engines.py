@@ -1,0 +1,63 @@
+"""The engine seam: what every physics engine offers, and the one factory that picks one.
+
+Everything above ``snake_bullet.sim`` (the primitive cache, the backends, rollouts)
+builds its world here and talks to it only through :class:`SnakeWorld`, so an engine is
+added in one place and the cache key can name the module that simulates
+(:func:`engine_module`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from types import TracebackType
+from typing import Protocol, Self
+
+from snake_bullet.poses import Pose
+from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
+
+#: The module that simulates each engine: the entry of its part of the cache key.
+ENGINE_MODULES = {"pybullet": "snake_bullet.sim.world"}
+
+
+class SnakeWorld(Protocol):
+    """A flat ground and one N-unit snake, advanced one control step at a time."""
+
+    units: int
+    spec: UnitSpec
+    physics: PhysicsConfig
+
+    def reset(self, pose: Pose = ..., shape_deg: Sequence[float] | None = ...) -> None: ...
+    def step(self, targets_deg: Sequence[float]) -> None: ...
+    def hold(self, duration: float) -> None: ...
+    def head_pose(self) -> Pose: ...
+    def link_poses(self) -> list[Pose]: ...
+    def joint_angles_deg(self) -> list[float]: ...
+    def max_link_speed(self) -> float: ...
+    def max_roll_pitch_deg(self) -> float: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> Self: ...
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None: ...
+
+
+def engine_module(physics: PhysicsConfig) -> str:
+    """The module that simulates ``physics``: hashed, with its imports, into the key."""
+    return ENGINE_MODULES["pybullet"]
+
+
+def make_world(
+    units: int,
+    spec: UnitSpec | None = None,
+    physics: PhysicsConfig | None = None,
+    pose: Pose = (0.0, 0.0, 0.0),
+    shape_deg: Sequence[float] | None = None,
+) -> SnakeWorld:
+    """A world of the engine ``physics`` names, imported only now (pybullet loads here)."""
+    from snake_bullet.sim.world import World
+
+    return World(units, spec, physics, pose, shape_deg)

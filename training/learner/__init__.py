@@ -1,0 +1,1 @@
+"""The paper's learner: config, task rules, encoder, Q-tables, policy, trainer, kernel."""

@@ -1,0 +1,434 @@
+"""The trial loop compiled with numba: the readable learner's floats, millions of steps a second.
+
+:func:`run_kernel` is :class:`training.learner.task.ReachTask` plus
+:func:`training.learner.policy.select_action` plus eq. (1), over flat arrays: the
+successor table of the :class:`~snake_bullet.propagation.ShapeGraph`, the
+displacement of each ``(node, action)`` asked of a *pure* backend once, each
+node's head-angle bin, the encoder's edges and the Q-table's own storage.  It
+computes the same floats in the same order (no fastmath; the goal distance is
+:func:`training.learner.hypot.hypot_port`, CPython 3.11's ``math.hypot``), so it gives
+the readable path's history and Q-table bit for bit (``tests/test_kernel.py``).
+
+The arrays are filled lazily.  When a step needs something not there yet (new
+uniforms, a node's successors, a displacement, room in the hash table) the
+kernel returns *before changing anything in that step*, with its whole
+mid-trial state in ``ints``/``floats``; :class:`CompiledLoop` supplies it from
+Python (``rng.random``, ``graph.successors``, ``backend.transition``) and calls
+again, and the step is redone from the top.  A run that meets a missing
+primitive therefore equals a run on a pre-filled cache.
+
+The module stays whole past 400 lines on purpose: :func:`run_kernel` and
+:class:`CompiledLoop` are two halves of one protocol, the layout of the state
+arrays (the ``I_*``, ``F_*``, ``P_*`` and ``S_*`` indices and the exit codes).
+Split, that layout would be defined in one file and relied on in another.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+from snake_bullet.backends import Backend
+from snake_bullet.propagation import ShapeGraph
+from training.learner import hashtable
+from training.learner.config import TrainConfig
+from training.learner.encoding import StateEncoder, bin_index, goal_observation
+from training.learner.hypot import hypot_port
+from training.learner.qtable import QTable
+from training.learner.task import PENALTY_DIRECTION, PENALTY_JOINT, SUCCESS, TIMEOUT
+
+#: Uniforms per ``rng.random`` block (the block and the index are checkpointed).
+BLOCK = 1 << 16
+#: Trials per kernel call: the trainer checks ``stop_requested`` between calls.
+SLICE = 64
+
+# Kernel exit codes.
+DONE, NEED_DRAWS, NEED_SUCCESSORS, NEED_DISPLACEMENT, NEED_ROOM = range(5)
+#: ``successors[node, 0]`` of a node not expanded yet.
+UNEXPANDED = -2
+
+# Indices into the ``ints`` / ``floats`` state arrays.
+I_NODE, I_HLEN, I_HVAL, I_STATE, I_STEPS, I_IN_TRIAL, I_DRAW, I_DONE, I_NEED, I_TRACE = range(10)
+F_X, F_Y, F_YAW, F_RETURN = range(4)
+# ``params`` (float64) and ``sizes`` (int64).
+(P_X0, P_Y0, P_YAW0, P_GX, P_GY, P_GOAL_R, P_DIR_LIM) = range(7)
+(P_R_GOAL, P_R_DIR, P_R_JOINT, P_ALPHA, P_GAMMA, P_TEMP) = range(7, 13)
+(S_ACTIONS, S_MAX_STEPS, S_PAST, S_WRAP, S_ROOT, S_STRIDE_D, S_STRIDE_R, S_START) = range(8)
+S_HASH = 8
+
+_hypot = njit(cache=True)(hypot_port)
+
+
+@njit(cache=True)
+def _bin(edges: np.ndarray, value: float) -> int:
+    """``encoding.bin_index`` (``bisect_right`` is a count over a few edges)."""
+    last = edges.size - 1
+    if not value >= edges[0] or value > edges[last]:
+        return last
+    i = -1
+    for e in edges:
+        if e <= value:
+            i += 1
+    return last - 1 if i == last else i
+
+
+@njit(cache=True)
+def _q(
+    qd: np.ndarray, hkeys: np.ndarray, hvals: np.ndarray, shift: int, use_hash: bool, i: int
+) -> float:
+    """Q entry ``i`` of the dense table or of the hash table (0.0 when absent)."""
+    if not use_hash:
+        return qd[i]
+    if hkeys.size == 0:
+        return 0.0
+    j = hashtable.slot_of(hkeys, shift, i)
+    return hvals[j] if hkeys[j] == i else 0.0
+
+
+@njit(cache=True, nogil=True)
+def run_kernel(
+    ints: np.ndarray,
+    floats: np.ndarray,
+    params: np.ndarray,
+    sizes: np.ndarray,
+    successors: np.ndarray,
+    displacement: np.ndarray,
+    known: np.ndarray,
+    angle_code: np.ndarray,
+    d_edges: np.ndarray,
+    r_edges: np.ndarray,
+    offsets: np.ndarray,
+    qd: np.ndarray,
+    hkeys: np.ndarray,
+    hvals: np.ndarray,
+    hcount: np.ndarray,
+    draws: np.ndarray,
+    out_outcome: np.ndarray,
+    out_steps: np.ndarray,
+    out_return: np.ndarray,
+    trace_pose: np.ndarray,
+    trace_state: np.ndarray,
+) -> int:
+    """Run trials until ``out_outcome`` is full (``DONE``) or something is missing."""
+    x0, y0, yaw0 = params[P_X0], params[P_Y0], params[P_YAW0]
+    gx, gy, goal_r, dir_lim = params[P_GX], params[P_GY], params[P_GOAL_R], params[P_DIR_LIM]
+    r_goal, r_dir, r_joint = params[P_R_GOAL], params[P_R_DIR], params[P_R_JOINT]
+    alpha, gamma, temp = params[P_ALPHA], params[P_GAMMA], params[P_TEMP]
+    n_actions, max_steps, past = sizes[S_ACTIONS], sizes[S_MAX_STEPS], sizes[S_PAST]
+    wrap, root, s_start = sizes[S_WRAP], sizes[S_ROOT], sizes[S_START]
+    stride_d, stride_r = sizes[S_STRIDE_D], sizes[S_STRIDE_R]
+    use_hash = sizes[S_HASH] != 0
+    shift = hashtable.shift_of(hkeys.size) if hkeys.size > 0 else 64
+    room = np.int64(hkeys.size * hashtable.MAX_LOAD)
+
+    node, hl, hv, s = ints[I_NODE], ints[I_HLEN], ints[I_HVAL], ints[I_STATE]
+    steps, in_trial, di, done = ints[I_STEPS], ints[I_IN_TRIAL], ints[I_DRAW], ints[I_DONE]
+    traced = ints[I_TRACE]
+    x, y, yaw, ret = floats[F_X], floats[F_Y], floats[F_YAW], floats[F_RETURN]
+    count = out_outcome.size
+    status = DONE
+    weights = np.empty(n_actions)
+
+    def q(i: int) -> float:
+        return _q(qd, hkeys, hvals, shift, use_hash, i)
+
+    while done < count:
+        if in_trial == 0:
+            x, y, yaw, ret = x0, y0, yaw0, 0.0
+            node, hl, hv, s, steps, in_trial = root, 0, 0, s_start, 0, 1
+        # -- everything this step needs, before anything changes ----------------------------
+        if di >= draws.size:
+            status = NEED_DRAWS
+            break
+        u = draws[di]
+        base = s * n_actions
+        if n_actions == 2:
+            z = (q(base + 1) - q(base)) / temp
+            p0 = 1.0 / (1.0 + math.exp(z)) if z < 700.0 else 0.0
+            a = 0 if u < p0 else 1
+        else:
+            top = q(base)
+            for k in range(1, n_actions):
+                v = q(base + k)
+                if v > top:
+                    top = v
+            total = 0.0
+            for k in range(n_actions):
+                weights[k] = math.exp((q(base + k) - top) / temp)
+                total += weights[k]
+            threshold, acc, a = u * total, 0.0, n_actions - 1
+            for k in range(n_actions):
+                acc += weights[k]
+                if threshold < acc:
+                    a = k
+                    break
+        succ = successors[node, a]
+        if succ == UNEXPANDED:
+            ints[I_NEED] = node
+            status = NEED_SUCCESSORS
+            break
+        pair = node * n_actions + a
+        if succ >= 0 and known[pair] == 0:
+            ints[I_NEED] = pair
+            status = NEED_DISPLACEMENT
+            break
+        i = base + a
+        slot = -1
+        if use_hash:
+            if hkeys.size == 0:
+                status = NEED_ROOM
+                break
+            slot = hashtable.slot_of(hkeys, shift, i)
+            if hkeys[slot] != i and hcount[0] + 1 > room:
+                status = NEED_ROOM
+                break
+        # -- the step ----------------------------------------------------------------------
+        di += 1
+        steps += 1
+        s2 = s
+        outcome = TIMEOUT
+        if succ < 0:
+            r, outcome, target = r_joint, PENALTY_JOINT, r_joint
+        else:
+            dx, dy, dth = displacement[pair, 0], displacement[pair, 1], displacement[pair, 2]
+            c, sn = math.cos(yaw), math.sin(yaw)
+            x, y, yaw = x + c * dx - sn * dy, y + sn * dx + c * dy, yaw + dth
+            node = succ
+            if hl < past:
+                hl, hv = hl + 1, hv * n_actions + a
+            else:
+                hv = (hv * n_actions + a) % wrap
+            dxg, dyg = gx - x, gy - y
+            dist = _hypot(dxg, dyg)
+            rel = math.degrees(math.atan2(dyg, dxg) - yaw) % 360.0
+            if rel > 180.0:
+                rel -= 360.0
+            if dist <= goal_r:
+                r, outcome, target = r_goal, SUCCESS, r_goal
+            elif rel > dir_lim or rel < -dir_lim:
+                r, outcome, target = r_dir, PENALTY_DIRECTION, r_dir
+            else:
+                s2 = (
+                    _bin(d_edges, dist) * stride_d
+                    + _bin(r_edges, rel) * stride_r
+                    + angle_code[node]
+                    + offsets[hl]
+                    + hv
+                )
+                b2 = s2 * n_actions
+                best = q(b2)
+                for k in range(1, n_actions):
+                    v = q(b2 + k)
+                    if v > best:
+                        best = v
+                r, target = 0.0, gamma * best
+        if use_hash:
+            if hkeys[slot] != i:
+                hkeys[slot] = i
+                hvals[slot] = 0.0
+                hcount[0] += 1
+            hvals[slot] += alpha * (target - hvals[slot])
+        else:
+            qd[i] += alpha * (target - qd[i])
+        ret += r
+        if traced < trace_state.shape[0]:
+            trace_state[traced, 0], trace_state[traced, 1] = s, a
+            trace_pose[traced, 0], trace_pose[traced, 1], trace_pose[traced, 2] = x, y, yaw
+            traced += 1
+        if outcome != TIMEOUT or steps >= max_steps:
+            out_outcome[done], out_steps[done], out_return[done] = outcome, steps, ret
+            done += 1
+            in_trial = 0
+        else:
+            s = s2
+    ints[I_NODE], ints[I_HLEN], ints[I_HVAL], ints[I_STATE] = node, hl, hv, s
+    ints[I_STEPS], ints[I_IN_TRIAL], ints[I_DRAW], ints[I_DONE] = steps, in_trial, di, done
+    ints[I_TRACE] = traced
+    floats[F_X], floats[F_Y], floats[F_YAW], floats[F_RETURN] = x, y, yaw, ret
+    return status
+
+
+class CompiledLoop:
+    """The arrays :func:`run_kernel` works on, grown and filled on demand from Python.
+
+    One per trainer: the graph, the backend (which must be ``pure``) and the
+    encoder are the trainer's; the Q-table and the uniforms are passed in on
+    every call, so a loaded checkpoint or a replaced table is used as it is.
+    """
+
+    def __init__(
+        self, config: TrainConfig, graph: ShapeGraph, encoder: StateEncoder, backend: Backend
+    ) -> None:
+        if not backend.pure:
+            raise ValueError("the compiled loop needs a pure backend")
+        task, learning = config.task, config.learning
+        self.graph, self.encoder, self.backend = graph, encoder, backend
+        self.n_actions = n_actions = len(task.actions_deg)
+        _, n_dir, n_ang, n_hist = encoder.shape
+        x0, y0, yaw0 = task.start_pose
+        self.params = np.array(
+            [
+                x0,
+                y0,
+                yaw0,
+                task.goal[0],
+                task.goal[1],
+                task.goal_radius,
+                task.direction_limit_deg,
+                task.reward_goal,
+                task.penalty_direction,
+                task.penalty_joint,
+                learning.alpha,
+                learning.gamma,
+                learning.temperature,
+            ],
+            dtype=np.float64,
+        )
+        start = encoder.index(
+            *goal_observation(x0, y0, yaw0, task.goal), graph.states[graph.root].angles[0], 0
+        )
+        self.sizes = np.array(
+            [
+                n_actions,
+                task.max_steps,
+                encoder.config.past,
+                n_actions**encoder.config.past,
+                graph.root,
+                n_dir * n_ang * n_hist,
+                n_ang * n_hist,
+                start,
+                0,
+            ],
+            dtype=np.int64,
+        )
+        self.d_edges = np.array(encoder.distance_edges, dtype=np.float64)
+        self.r_edges = np.array(encoder.direction_edges, dtype=np.float64)
+        self.offsets = np.array(encoder.history.offsets, dtype=np.int64)
+        self.ints = np.zeros(10, dtype=np.int64)
+        self.floats = np.zeros(4, dtype=np.float64)
+        self.successors = np.full((0, n_actions), UNEXPANDED, dtype=np.int64)
+        self.displacement = np.zeros((0, 3), dtype=np.float64)
+        self.known = np.zeros(0, dtype=np.uint8)
+        self.angle_code = np.zeros(0, dtype=np.int64)
+        self._coded = 0  # nodes whose angle code is set
+        self._grow(max(len(graph), 64))
+        for node, row in enumerate(graph.next):  # whatever the graph has expanded already
+            if row is not None:
+                self.successors[node] = row
+        self.stops = 0  # how often the kernel came back for something (for benchmarks)
+
+    def _grow(self, nodes: int) -> None:
+        """Room for ``nodes`` graph nodes, and every interned node's angle code."""
+        capacity = len(self.angle_code)
+        if nodes > capacity:
+            capacity = max(nodes, 2 * capacity)
+            a = self.n_actions
+            succ = np.full((capacity, a), UNEXPANDED, dtype=np.int64)
+            succ[: len(self.successors)] = self.successors
+            disp = np.zeros((capacity * a, 3), dtype=np.float64)
+            disp[: len(self.displacement)] = self.displacement
+            known = np.zeros(capacity * a, dtype=np.uint8)
+            known[: len(self.known)] = self.known
+            code = np.zeros(capacity, dtype=np.int64)
+            code[: len(self.angle_code)] = self.angle_code
+            self.successors, self.displacement = succ, disp
+            self.known, self.angle_code = known, code
+        n_hist, edges, states = self.encoder.shape[3], self.encoder.angle_edges, self.graph.states
+        for node in range(self._coded, len(states)):
+            self.angle_code[node] = bin_index(edges, states[node].angles[0]) * n_hist
+        self._coded = len(states)
+
+    def prefill(self) -> None:
+        """Expand the whole graph and ask the backend every in-limit pair up front (tests and
+        benchmarks compare this with the lazy fill; training never needs it)."""
+        self.graph.expand_all()
+        self._grow(len(self.graph))
+        for node, row in enumerate(self.graph.next):
+            if row is not None:
+                self.successors[node] = row
+        for node, action, _ in self.graph.edges():
+            pair = node * self.n_actions + action
+            self.displacement[pair] = self.backend.transition(node, action)
+            self.known[pair] = 1
+
+    def run(
+        self,
+        count: int,
+        qtable: QTable,
+        draws: np.ndarray,
+        draw_index: int,
+        new_block: Callable[[], np.ndarray],
+        trace: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """``count`` whole trials: ``(outcome, steps, return, draws, draw index)``.
+
+        ``new_block()`` gives the next :data:`BLOCK` uniforms when ``draws`` runs out.
+
+        ``trace`` (poses ``(T, 3)``, int64 ``(T, 2)``), when given, receives the head
+        pose after each of the first ``T`` steps, and the state and action before it.
+        """
+        out_o = np.zeros(count, dtype=np.int8)
+        out_s = np.zeros(count, dtype=np.int32)
+        out_r = np.zeros(count, dtype=np.float64)
+        trace_pose, trace_state = (
+            trace if trace is not None else (np.zeros((0, 3)), np.zeros((0, 2), dtype=np.int64))
+        )
+        ints, floats, sizes = self.ints, self.floats, self.sizes
+        ints[:] = 0
+        ints[I_DRAW] = draw_index
+        dense = qtable.kind == "dense"
+        sizes[S_HASH] = 0 if dense else 1
+        empty_f, empty_i = np.zeros(0), np.zeros(0, dtype=np.int64)
+        while True:
+            if dense:
+                qd, hkeys, hvals, hcount = qtable.dense_array(), empty_i, empty_f, empty_i
+            else:
+                table = qtable.hash
+                qd, hkeys, hvals, hcount = empty_f, table.keys, table.vals, table.count
+            status = run_kernel(
+                ints,
+                floats,
+                self.params,
+                sizes,
+                self.successors,
+                self.displacement,
+                self.known,
+                self.angle_code,
+                self.d_edges,
+                self.r_edges,
+                self.offsets,
+                qd,
+                hkeys,
+                hvals,
+                hcount,
+                draws,
+                out_o,
+                out_s,
+                out_r,
+                trace_pose,
+                trace_state,
+            )
+            if status == DONE:
+                return out_o, out_s, out_r, draws, int(ints[I_DRAW])
+            self.stops += 1
+            if status == NEED_DRAWS:
+                draws, ints[I_DRAW] = new_block(), 0
+            elif status == NEED_SUCCESSORS:
+                node = int(ints[I_NEED])
+                row = self.graph.successors(node)
+                self._grow(len(self.graph))
+                self.successors[node] = row
+            elif status == NEED_DISPLACEMENT:
+                pair = int(ints[I_NEED])
+                self.displacement[pair] = self.backend.transition(*divmod(pair, self.n_actions))
+                self.known[pair] = 1
+            elif status == NEED_ROOM:
+                qtable.hash.grow()
+            else:  # pragma: no cover - the kernel returns only the codes above
+                raise AssertionError(f"kernel status {status}")
+
+
+__all__ = ["BLOCK", "CompiledLoop", "run_kernel"]

@@ -1,0 +1,1 @@
+"""The studies built on the learner: sweeps, Markov checks, transfer, baselines."""

@@ -1,0 +1,113 @@
+"""What a sweep grid will cost, estimated from the grid alone, and refusal of what cannot run.
+
+Checked before any cell, pre-fill or file (cheap checks before expensive work):
+
+* **cells**: at most :data:`MAX_CELLS` (a grid is planned in memory);
+* **N**: the primitives a cold cache must simulate for each N, counted exactly
+  without expanding the graph (``count_reachable``; mirror symmetry simulates half);
+  above :data:`MAX_PRIMITIVES` (about a CPU-day) the cache cannot be filled;
+* **p**: the state index must fit int64 (``TrainConfig`` refuses it, for every cell
+  config built here), and the Q-table of one cell -- dense when it
+  fits ``learning.qtable_budget_mb``, else sparse and bounded by one entry per agent
+  step -- times the parallel jobs must fit this machine's memory;
+* **steps**: the worst case (every trial runs to its cap) is reported, and refused above
+  :data:`MAX_AGENT_STEPS`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+from snake_bullet.cache.cost import estimated_seconds
+from snake_bullet.errors import ConfigError
+from snake_bullet.propagation import reachable_pair_count
+from training.learner.config import TrainConfig
+from training.learner.encoding import StateEncoder
+
+MAX_CELLS = 100_000
+MAX_PRIMITIVES = 500_000
+MAX_AGENT_STEPS = 10**12
+#: Bytes per sparse Q entry (dict slot, int key, float value), as ``QTable.memory_bytes``.
+SPARSE_ENTRY_BYTES = 100
+
+
+class _Cell(Protocol):
+    def config(self, base: TrainConfig) -> TrainConfig: ...
+
+
+def check_cell_count(*axis_sizes: int) -> int:
+    """The number of cells of a grid, refused above :data:`MAX_CELLS` before planning it."""
+    count = math.prod(axis_sizes)
+    if count > MAX_CELLS:
+        raise ConfigError(
+            f"sweep grid: {' x '.join(map(str, axis_sizes))} = {count:,} cells, more than the "
+            f"{MAX_CELLS:,} a sweep plans; split it"
+        )
+    return count
+
+
+def qtable_bytes(config: TrainConfig) -> int:
+    """Most bytes one cell's Q-table can hold (dense if it fits the budget, else sparse)."""
+    encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
+    dense = encoder.n_states * len(config.task.actions_deg) * 8
+    if dense <= config.learning.qtable_budget_mb * 2**20:
+        return dense
+    steps = config.learning.trials * config.task.max_steps
+    return min(dense, steps * SPARSE_ENTRY_BYTES)
+
+
+def _memory_bytes() -> int | None:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return None
+
+
+def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str, Any]:
+    """Estimate the grid's cost; raise a one-line :class:`ConfigError` if it cannot run."""
+    check_cell_count(len(cells))
+    configs = [cell.config(base) for cell in cells]
+    primitives: dict[int, int | None] = {}
+    for config in configs:
+        units = config.robot.units
+        if units not in primitives and config.backend == "cached":
+            task = config.task
+            primitives[units] = needed = reachable_pair_count(
+                task.shape(units), task.actions_deg, task.joint_limit_deg
+            )
+            if needed is not None and needed // 2 > MAX_PRIMITIVES:
+                hours = estimated_seconds(needed, units, jobs=1) / 3600
+                raise ConfigError(
+                    f"sweep N={units}: a cold primitive cache needs about {needed // 2:.2g} "
+                    f"simulated steps ({needed:,} reachable (shape, target) pairs, mirror "
+                    f"halves them; ~{hours:,.0f} CPU-hours), more than the {MAX_PRIMITIVES:,} "
+                    "a sweep fills; use smaller N"
+                )
+    memory = _memory_bytes()
+    worst_table = 0
+    for config in configs:
+        table = qtable_bytes(config)  # the int64 index itself is TrainConfig's check
+        worst_table = max(worst_table, table)
+        if memory is not None and table * min(jobs, len(cells)) > memory:
+            raise ConfigError(
+                f"sweep N={config.robot.units} p={config.encoding.past}: its Q-table can reach "
+                f"{table / 2**30:.3g} GiB per cell, x {min(jobs, len(cells))} jobs > this "
+                f"machine's {memory / 2**30:.3g} GiB; use smaller p, fewer trials or --jobs"
+            )
+    steps = sum(c.learning.trials * c.task.max_steps for c in configs)
+    if steps > MAX_AGENT_STEPS:
+        raise ConfigError(
+            f"sweep grid: up to {steps:.2g} agent steps (trials x step cap over "
+            f"{len(cells):,} cells), more than {MAX_AGENT_STEPS:.0e}; use fewer cells or trials"
+        )
+    fill = sum(estimated_seconds(p, n, jobs=1) for n, p in primitives.items() if p is not None)
+    return {
+        "cells": len(cells),
+        "max_agent_steps": steps,
+        "primitives_per_n": primitives,
+        "cold_fill_cpu_hours": fill / 3600,
+        "max_qtable_bytes": worst_table,
+    }

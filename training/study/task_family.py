@@ -1,0 +1,115 @@
+"""The task family across N: what a good gait can do at each body length.
+
+``task.goal_scaling`` offers the paper's goal at every N (``fixed``) or a goal
+that keeps the paper's bearing and its distance in body lengths at N = 9
+(``body``; see :mod:`training.learner.config`).  This
+module measures the numbers that rule is justified by, with the full PyBullet
+backend on short rollouts (no primitive cache needed, so any N): the speed of
+centred triangle head waves of every amplitude from the straight start, and how
+many steps the best of them needs for each goal.  ``python -m training.study.task_family``
+prints the table of docs/results.md#a-task-family-fair-across-n.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from training.learner.config import TrainConfig, body_scale, load_config
+from training.learner.task import backend_for, make_graph
+from training.study.gait import pattern_speed
+
+#: Centred triangle waves: +k, -2k, +k steps of 5°: amplitude 5k°, period 4k steps.
+TRIANGLES = tuple(tuple([1] * k + [0] * (2 * k) + [1] * k) for k in range(1, 6))
+
+
+def gait_speeds(
+    config: TrainConfig, patterns: Sequence[Sequence[int]] = TRIANGLES, steps: int = 80
+) -> list[dict[str, Any]]:
+    """:func:`training.study.gait.pattern_speed` of each pattern on the full backend."""
+    graph = make_graph(config)
+    rows = []
+    for pattern in patterns:
+        backend = backend_for(config, graph, name="full")
+        try:
+            result = pattern_speed(graph, backend, pattern, steps)
+        finally:
+            backend.close()
+        if result is not None:
+            rows.append(result)
+    return rows
+
+
+def _distance(config: TrainConfig) -> float:
+    x, y, _ = config.task.start
+    gx, gy = config.task.goal
+    return math.hypot(gx - x, gy - y) - config.task.goal_radius
+
+
+def family_rows(units: Sequence[int], steps: int = 80) -> list[dict[str, Any]]:
+    """Per N: body length, both goals, and the best triangle wave's speed and step need."""
+    rows = []
+    for n in units:
+        fixed = load_config(None, **{"robot.units": n})
+        body = fixed.replace(**{"task.goal_scaling": "body"})
+        start = time.perf_counter()
+        speeds = gait_speeds(fixed, steps=steps)
+        best = max(speeds, key=lambda r: r["speed_m_per_step"])
+        speed = best["speed_m_per_step"]
+        link = fixed.robot.spec.link_length
+        rows.append(
+            {
+                "units": n,
+                "body_m": round((n + 1) * link, 4),
+                "scale": round(body_scale(n, 9), 4),
+                "best_pattern": best["pattern"],
+                "amplitude_deg": 5 * best["pattern"].count("+") // 2,
+                "speed_m_per_step": speed,
+                "speed_body_per_step": speed / ((n + 1) * link),
+                "speeds": {r["pattern"]: round(r["speed_m_per_step"], 4) for r in speeds},
+                "fixed_goal_steps": _distance(fixed) / speed if speed > 0 else math.inf,
+                "cap": fixed.task.max_steps,
+                "body_goal": body.task.goal,
+                "body_goal_steps": _distance(body) / speed if speed > 0 else math.inf,
+                "wall_s": round(time.perf_counter() - start, 1),
+            }
+        )
+    return rows
+
+
+def family_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    lines = [
+        "| N | body (m) | best wave (amplitude) | speed (m/step) | body lengths/step "
+        "| paper goal: steps needed / cap | body goal | steps needed / cap |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        gx, gy = r["body_goal"]
+        lines.append(
+            f"| {r['units']} | {r['body_m']:.1f} | {r['amplitude_deg']}° | "
+            f"{r['speed_m_per_step']:.4f} | {r['speed_body_per_step']:.4f} | "
+            f"{r['fixed_goal_steps']:.0f} / {r['cap']} | ({gx:g}, {gy:g}) | "
+            f"{r['body_goal_steps']:.0f} / {r['cap']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--units", default="7,9,11,13,15", help="N values, e.g. 7,9,11")
+    parser.add_argument("--steps", type=int, default=80, help="steps per rollout")
+    args = parser.parse_args(argv)
+    units = [int(u) for u in args.units.split(",")]
+    rows = family_rows(units, args.steps)
+    sys.stdout.write(family_markdown(rows))
+    for r in rows:
+        print(f"N={r['units']}: {r['speeds']} ({r['wall_s']} s)", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

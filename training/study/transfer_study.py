@@ -1,0 +1,211 @@
+"""Transfer across N, measured: head policies trained at N, rolled out at N - 2, N + 2, N + 4.
+
+For each source body N (default 7, 9, 11, 13, 15) and seed, one run is trained
+natively with the body-scaled goal (the task that is fair across N,
+docs/results.md) and one encoding and memory p for every N (default: the paper's
+bins and p = 6, the memory that learns at every N of the study sweep; p = N - 1
+collapses there for N >= 11, because the table doubles with each p).  The
+encoder does not depend on N, so each finished policy indexes the same states on
+every body: it is rolled out on its own body and on every other body of the grid
+within N - 2..N + 4 by :func:`training.study.transfer.transfer`, one greedy trial and
+``--episodes`` Boltzmann trials at the learner's temperature.  The yardstick is the
+native policy of the target body: the run trained at M with the same encoding and
+p.  Runs are kept in ``--out`` and reused, so a second call only evaluates (and a
+killed one resumes).
+
+    python -m training.study.transfer_study [--units 7,9,11,13,15] [--past 6] [--encoding paper]
+        [--seeds 3] [--out runs/transfer]
+
+prints the transfer table of docs/results.md and writes ``OUT/transfer.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from snake_bullet.storage import atomic_write_text
+from training.learner.config import TrainConfig, load_config
+from training.study.axes import ENCODINGS, apply_axes
+
+OFFSETS = (-2, 2, 4)
+#: Every run's memory and encoding unless asked otherwise (see the module doc).
+PAST, ENCODING = 6, "paper"
+
+
+def source_config(
+    units: int, seed: int, trials: int, past: int = PAST, encoding: str = ENCODING
+) -> TrainConfig:
+    """The native run at ``units``: the body-scaled goal, ``encoding``'s bins, memory ``past``."""
+    base = apply_axes(load_config(None), encoding, "body")
+    return base.replace(
+        **{
+            "robot.units": units,
+            "encoding.past": past,
+            "learning.seed": seed,
+            "learning.trials": trials,
+        }
+    )
+
+
+def ensure_run(config: TrainConfig, out: Path, cache_dir: str | None, jobs: int | None) -> Path:
+    """Train ``config`` into ``out`` unless it has finished there; resume a killed run."""
+    from training.run import train
+
+    if (out / "summary.json").is_file():
+        return out
+    train(config, out, resume=(out / "checkpoint.sbc").is_file(), cache_dir=cache_dir, jobs=jobs)
+    return out
+
+
+def _mean(values: list[float]) -> float | None:
+    return sum(values) / len(values) if values else None
+
+
+def study(
+    units: list[int],
+    seeds: int,
+    trials: int,
+    episodes: int,
+    out: Path,
+    cache_dir: str | None = None,
+    jobs: int | None = None,
+    past: int = PAST,
+    encoding: str = ENCODING,
+) -> list[dict[str, Any]]:
+    """One record per (source N, target M, seed): greedy and stochastic success and steps."""
+    from training.study.transfer import transfer
+
+    runs: dict[tuple[int, int], Path] = {}
+    for n in units:
+        for seed in range(seeds):
+            start = time.perf_counter()
+            runs[n, seed] = ensure_run(
+                source_config(n, seed, trials, past, encoding),
+                out / f"N{n}-p{past}-{encoding}-s{seed}",
+                cache_dir,
+                jobs,
+            )
+            print(f"trained N={n} seed={seed} ({time.perf_counter() - start:.0f} s)", flush=True)
+    records = []
+    for (n, seed), run in runs.items():
+        for m in [n, *(n + d for d in OFFSETS)]:
+            if m not in units:
+                continue
+            result = transfer(run, m, episodes, stochastic=True, seed=seed, cache_dir=cache_dir)
+            records.append(
+                {
+                    "trained_units": n,
+                    "units": m,
+                    "seed": seed,
+                    "past": past,
+                    "encoding": encoding,
+                    "greedy_success": int(result["greedy"]["outcome"] == "success"),
+                    "greedy_steps": result["greedy"]["steps"],
+                    "stochastic_success": result["stochastic"]["success_rate"],
+                    "stochastic_steps": result["stochastic"]["steps_mean_success"],
+                }
+            )
+    atomic_write_text(out / "transfer.json", json.dumps(records, indent=1) + "\n")
+    return records
+
+
+def table(records: list[dict[str, Any]]) -> str:
+    """Per (trained N, body M), seed means next to the native policy at M."""
+    summaries = _summaries(records)
+    native = {r["units"]: r for r in summaries if r["trained_units"] == r["units"]}
+    lines = [
+        "| trained at N | body M | greedy success | greedy steps (successes) | "
+        "Boltzmann success | Boltzmann steps (successes) | native at M: greedy / Boltzmann |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in summaries:
+        home = native.get(row["units"])
+        yardstick = (
+            f"{home['greedy_success']:.0%} / {home['stochastic_success']:.1%}" if home else "—"
+        )
+        lines.append(
+            f"| {row['trained_units']} | {row['units']} | {row['greedy_success']:.0%} | "
+            f"{_fmt(row['greedy_steps'])} | {row['stochastic_success']:.1%} | "
+            f"{_fmt(row['stochastic_steps'])} | {yardstick} |"
+        )
+    return "\n".join(lines)
+
+
+def _fmt(value: float | None) -> str:
+    return "—" if value is None else f"{value:.0f}"
+
+
+def _summaries(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    groups: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((r["trained_units"], r["units"]), []).append(r)
+    rows = []
+    for (n, m), group in sorted(groups.items()):
+        wins = [r for r in group if r["greedy_success"]]
+        steps = [r["stochastic_steps"] for r in group if r["stochastic_steps"] is not None]
+        rows.append(
+            {
+                "trained_units": n,
+                "units": m,
+                "greedy_success": _mean([r["greedy_success"] for r in group]),
+                "greedy_steps": _mean([r["greedy_steps"] for r in wins]),
+                "stochastic_success": _mean([r["stochastic_success"] for r in group]),
+                "stochastic_steps": _mean(steps),
+            }
+        )
+    return rows
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise ValueError(text)
+    return value
+
+
+def _units(text: str) -> list[int]:
+    return [_positive(part) for part in text.split(",")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--units", type=_units, default=[7, 9, 11, 13, 15])
+    parser.add_argument(
+        "--past", type=int, default=PAST, help="memory p of every run (default %(default)s)"
+    )
+    parser.add_argument("--encoding", choices=ENCODINGS, default=ENCODING)
+    parser.add_argument("--seeds", type=_positive, default=3)
+    parser.add_argument("--trials", type=_positive, default=20_000)
+    parser.add_argument("--episodes", type=_positive, default=100)
+    parser.add_argument("--out", type=Path, default=Path("runs/transfer"))
+    parser.add_argument("--cache-dir", default=None)
+    parser.add_argument("--jobs", type=_positive, default=None)
+    args = parser.parse_args(argv)
+    from snake_bullet.errors import SnakeBulletError
+
+    try:
+        records = study(
+            args.units,
+            args.seeds,
+            args.trials,
+            args.episodes,
+            args.out,
+            args.cache_dir,
+            args.jobs,
+            args.past,
+            args.encoding,
+        )
+    except SnakeBulletError as exc:
+        print(f"transfer_study: {exc}", file=sys.stderr)
+        return 2
+    print(table(records))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
