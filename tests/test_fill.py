@@ -20,6 +20,7 @@ from snake_bullet.cache import fill as fill_module
 from snake_bullet.cache.fill import OnDemand, fill, prefill
 from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.cache.primitive import canonical_pair, canonical_pairs, mirror_pair
+from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import ShapeGraph, reachable_pair_count, reachable_pairs
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
@@ -75,8 +76,8 @@ def _no_graph(monkeypatch):
     [
         ["cache", "fill", "--units", "100"],
         ["cache", "info", "--units", "100"],
-        ["train", "--units", "40", "--trials", "5"],
-        ["sweep", "--units", "30", "--past", "0", "--seeds", "1", "--trials", "5"],
+        ["train", "--units", "45", "--trials", "5"],
+        ["sweep", "--units", "45", "--past", "0", "--seeds", "1", "--trials", "5"],
     ],
     ids=["fill", "info", "train", "sweep"],
 )
@@ -88,8 +89,29 @@ def test_an_infeasible_request_is_refused_before_any_graph(argv, tmp_path, monke
     assert main([*argv, "--cache-dir", str(tmp_path / "cache")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot finish" in err and "reachable" in err
-    assert "pairs" in err and "limit 1,000,000" in err and "Traceback" not in err
+    assert "pairs" in err and "Traceback" not in err
+    # A whole fill is bounded by the pair count (memory); a run on demand by its worst-case
+    # physics time, and the refusal names the engine that would make it affordable.
+    whole_fill = argv[0] == "cache"
+    assert "limit 1,000,000" in err if whole_fill else "--engine reduced" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing written
+
+
+def test_a_long_body_on_demand_is_refused_on_pybullet_and_runs_on_the_reduced_engine(
+    tmp_path, monkeypatch, capsys
+):
+    """N = 17 on demand: about 21 h of PyBullet physics at worst on 2 jobs, over the 10 h
+    limit, so it is refused with the reduced engine's estimate; the reduced engine's
+    worst case is minutes, so the same run is not refused.  Mutation caught: estimating
+    every engine with PyBullet's cost model."""
+    from training.learner.config import load_config
+    from training.run import check_train_feasible
+
+    config = load_config(**{"robot.units": 17})
+    with pytest.raises(ConfigError, match=r"cannot finish.*--engine reduced.*about \d"):
+        check_train_feasible(config, jobs=2)
+    reduced = config.replace(**{"physics.engine": "reduced"})
+    assert check_train_feasible(reduced, jobs=2) is None
 
 
 # -- the journal ---------------------------------------------------------------------------

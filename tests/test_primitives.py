@@ -97,6 +97,7 @@ def test_miss_simulate_save_reload(spec, tmp_path):
 # -- the physics key -----------------------------------------------------------------------------
 PHYSICS_CHANGES = {
     "friction": "native",
+    "engine": "reduced",
     "mu_tangential": 0.25,
     "mu_lateral": 19.0,
     "hz": 480.0,
@@ -225,7 +226,7 @@ def test_a_new_module_on_the_simulation_path_changes_the_key(spec, tmp_path, mon
 
 def test_a_pybullet_upgrade_gives_a_new_key(spec, monkeypatch):
     base = physics_key(spec, 2, PHYSICS)
-    monkeypatch.setattr(primitives, "pybullet_version", lambda: "9.9.9")
+    monkeypatch.setattr(primitives, "engine_version", lambda physics: "pybullet 9.9.9")
     assert physics_key(spec, 2, PHYSICS) != base
 
 
@@ -521,3 +522,20 @@ def test_cached_matches_full_every_step(spec, tmp_path, initial, start, pattern)
         full.close()
         cached.close()
     assert cached.cache.path.exists()  # CachedBackend.close saves the memo
+
+
+@pytest.mark.parametrize(("filled", "asked"), [("reduced", "pybullet"), ("pybullet", "reduced")])
+def test_one_engines_cache_is_never_served_to_another(spec, tmp_path, filled, asked):
+    """Primitives filled by one engine live in their own file: another engine, same
+    body and physics otherwise, finds none of them and simulates its own.  Mutation: a key
+    blind to the engine (``physics_key`` hashing the physics as PyBullet's) fails this."""
+    pair = ((0, 0), (5, 0))
+    first = PrimitiveCache(spec, 2, PhysicsConfig(engine=filled), tmp_path)
+    first.get(*pair)
+    first.close()
+    second = PrimitiveCache(spec, 2, PhysicsConfig(engine=asked), tmp_path)
+    assert second.path != first.path and not second.entries
+    second.get(*pair)
+    assert second.misses == 1  # simulated by its own engine, not read from the other's
+    second.close()
+    assert len({path.stem for path in tmp_path.glob("primitives-N2-*")}) == 2

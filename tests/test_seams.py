@@ -139,7 +139,16 @@ def test_train_and_rollout_share_the_fallback(capsys, monkeypatch, tmp_path: Pat
     from training.cli.train import config_from_args
 
     parser_args = type(
-        "A", (), {"config": None, "units": 2, "past": 1, "backend": None, "friction": "native"}
+        "A",
+        (),
+        {
+            "config": None,
+            "units": 2,
+            "past": 1,
+            "backend": None,
+            "friction": "native",
+            "engine": None,
+        },
     )
     config = config_from_args(parser_args())
     assert config.backend == "full"

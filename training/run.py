@@ -36,9 +36,15 @@ from pathlib import Path
 from typing import Any
 
 from snake_bullet.cache import fill
-from snake_bullet.cache.cost import check_feasible
+from snake_bullet.cache.cost import (
+    check_feasible,
+    describe_seconds,
+    estimated_seconds,
+    faster_engine_hint,
+)
 from snake_bullet.cache.fill import default_jobs
-from snake_bullet.errors import RunDirError
+from snake_bullet.errors import ConfigError, RunDirError
+from snake_bullet.propagation import reachable_pair_count
 from snake_bullet.storage import (
     atomic_write_text,
     check_writable_dir,
@@ -317,7 +323,7 @@ def train(
     pair count (:func:`training.learner.task.should_prefill`; docs/cache.md
     compares the two).
     """
-    check_train_feasible(config, jobs)
+    check_train_feasible(config, jobs, prefill)
     run = Run(out, config, resume=resume)
     start = time.perf_counter()
     with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(jobs)) as trainer:
@@ -375,30 +381,81 @@ def prefill_cache(trainer: Trainer, jobs: int | None = None) -> int:
     return fill.prefill(trainer.backend.cache, trainer.graph, jobs)
 
 
-def check_train_feasible(config: TrainConfig, jobs: int | None = None) -> None:
-    """Refuse, before any work, a cached-backend run whose graph is too large to fill."""
-    if config.backend == "cached":
+#: A cached-backend run on demand is refused when its worst case needs more physics than
+#: this (CPU-hours over the workers); from ``NOTE_HOURS`` on it says how long it may take.
+MAX_ON_DEMAND_HOURS = 10.0
+NOTE_HOURS = 1.0
+
+
+def check_train_feasible(
+    config: TrainConfig,
+    jobs: int | None = None,
+    prefill: bool | None = None,
+    trials: int | None = None,
+) -> str | None:
+    """Refuse, before any work, a cached-backend run that cannot finish; return a note
+    (naming a faster engine where one exists) when it may take hours.
+
+    A prefilled run fills the whole reachable graph, so its pair count is bounded
+    (:func:`snake_bullet.cache.cost.check_feasible`).  On demand only the pairs the run
+    reaches are simulated: at worst a new mirror couple every step, ``trials`` trials of
+    ``task.max_steps`` steps, and never more than the reachable pairs.  That worst case
+    in the engine's cost model (:func:`snake_bullet.cache.cost.estimated_seconds`) is
+    what is refused past :data:`MAX_ON_DEMAND_HOURS`.
+    """
+    if config.backend != "cached":
+        return None
+    task, units, physics = config.task, config.robot.units, config.physics
+    workers = default_jobs(jobs)
+    if prefill or (prefill is None and should_prefill(config)):
         check_feasible(
-            config.task.shape(config.robot.units),
-            config.task.actions_deg,
-            config.task.joint_limit_deg,
-            default_jobs(jobs),
-            what="a cached-backend run",
+            task.shape(units),
+            task.actions_deg,
+            task.joint_limit_deg,
+            workers,
+            what="a prefilled cached-backend run",
+            physics=physics,
         )
+        return None
+    trials = config.learning.trials if trials is None else trials
+    reachable = reachable_pair_count(task.shape(units), task.actions_deg, task.joint_limit_deg)
+    pairs = 2 * trials * task.max_steps
+    if reachable is not None:
+        pairs = min(pairs, reachable)
+    seconds = estimated_seconds(pairs, units, workers, physics)
+    if seconds <= NOTE_HOURS * 3600:
+        return None
+    counted = "uncounted" if reachable is None else f"{reachable:,}"
+    worst = (
+        f"N={units} on demand may need up to {pairs // 2:,} primitives ({trials:,} trials "
+        f"of up to {task.max_steps} steps; {counted} reachable pairs), about "
+        f"{describe_seconds(seconds)} of {physics.engine} physics with {workers} job(s)"
+    )
+    hint = faster_engine_hint(pairs, units, workers, physics)
+    if seconds > MAX_ON_DEMAND_HOURS * 3600:
+        raise ConfigError(
+            f"a cached-backend run cannot finish: {worst}, over the {MAX_ON_DEMAND_HOURS:g} h "
+            f"limit{hint}; or use fewer --trials or a smaller --units"
+        )
+    return f"note: {worst} at worst{hint}"
 
 
 def evaluate(
-    directory: str | Path, cache_dir: str | None = None, gif: str | Path | None = None
+    directory: str | Path,
+    cache_dir: str | None = None,
+    gif: str | Path | None = None,
+    engine: str | None = None,
 ) -> dict[str, Any]:
-    """Reload a finished run's Q-table and rewrite its locomotion figure and summary."""
+    """Reload a finished run's Q-table and rewrite its locomotion figure and summary
+    (rolled out on ``engine`` when given, else on the run's own)."""
     run = Run.open_existing(directory)  # checks the run directory is writable, too
-    config = run.config
+    config = run.config if engine is None else run.config.replace(**{"physics.engine": engine})
     if gif is not None:
         try:  # before the rollout: the GIF is written last
             check_writable_file(gif)
         except OSError as exc:
             raise RunDirError(f"cannot write {str(gif)!r}: {exc.strerror or exc}") from None
-    check_train_feasible(config)
+    check_train_feasible(config, trials=1)  # one greedy rollout
     with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(None)) as trainer:
         run.load_checkpoint(trainer)
         if (run.dir / "qtable.npz").is_file():

@@ -13,26 +13,54 @@ straight start; :func:`~snake_bullet.propagation.count_reachable` gives the deri
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import reachable_pair_count
+from snake_bullet.sim.config import PhysicsConfig
 
 #: Largest fill we start: 1,000,000 pairs is N = 17 (797,124) with room; the entries
 #: alone then take about 1 GB of memory.
 MAX_PAIRS = 1_000_000
-#: Rough CPU cost of one primitive: 36 ms up to N = 9, then x1.25 per unit, which follows
-#: the measured cost table in docs/cache.md (36 ms at N = 9, 137 ms at N = 15, solver
-#: iterations growing with N).  Only the order of magnitude matters for a refusal.
+#: Rough CPU cost of one PyBullet primitive at 240 Hz: 36 ms up to N = 9, then x1.25 per
+#: unit, which follows the measured cost table in docs/cache.md (36 ms at N = 9, 137 ms
+#: at N = 15, solver iterations growing with N).  Only the order of magnitude matters
+#: for a refusal.
 MS_AT_9, GROWTH_PER_UNIT = 36.0, 1.25
+#: The other engines cost about a fixed part plus a part per link at 240 Hz (ms), from the
+#: speed table in docs/physics.md#speed-per-engine: no iterative solver, so linear in N.
+LINEAR_MS = {"mujoco": (1.0, 0.2), "reduced": (0.05, 0.02)}
 
 
-def estimated_seconds(pairs: int, units: int, jobs: int) -> float:
+def primitive_ms(units: int, physics: PhysicsConfig | None = None) -> float:
+    """Estimated CPU milliseconds to simulate one primitive of ``units`` units with
+    ``physics`` (its engine and rate; default: PyBullet at 240 Hz)."""
+    physics = physics if physics is not None else PhysicsConfig()
+    scale = physics.hz / 240.0
+    if physics.engine == "pybullet":
+        return MS_AT_9 * GROWTH_PER_UNIT ** max(0, units - 9) * scale
+    fixed, per_link = LINEAR_MS[physics.engine]
+    return (fixed + per_link * (units + 1)) * scale
+
+
+def estimated_seconds(
+    pairs: int, units: int, jobs: int, physics: PhysicsConfig | None = None
+) -> float:
     """Wall time to simulate ``pairs`` reachable pairs with ``jobs`` workers (CPU time for
     one job), from the model; mirror symmetry simulates half of them.  The one cost
-    model of a fill: ``cache fill`` refusals and the sweep's cost check both use it."""
-    ms = MS_AT_9 * GROWTH_PER_UNIT ** max(0, units - 9)
-    return pairs / 2 * ms / 1000.0 / max(1, jobs)
+    model of a fill: ``cache fill`` refusals, the train warning and the sweep's cost
+    check all use it."""
+    return pairs / 2 * primitive_ms(units, physics) / 1000.0 / max(1, jobs)
+
+
+def faster_engine_hint(pairs: int, units: int, jobs: int, physics: PhysicsConfig) -> str:
+    """``; with --engine reduced: about X`` for a PyBullet estimate, else ``""``."""
+    if physics.engine != "pybullet" or physics.friction != "coulomb":
+        return ""
+    reduced = dataclasses.replace(physics, engine="reduced")
+    eta = describe_seconds(estimated_seconds(pairs, units, jobs, reduced))
+    return f"; with --engine reduced (the exact planar model, docs/physics.md#engines): about {eta}"
 
 
 def describe_seconds(seconds: float) -> str:
@@ -49,6 +77,7 @@ def check_feasible(
     jobs: int,
     what: str = "the fill",
     max_pairs: int = MAX_PAIRS,
+    physics: PhysicsConfig | None = None,
 ) -> int | None:
     """Refuse (:class:`ConfigError`, one line) a graph over ``max_pairs``; returns the count.
 
@@ -58,10 +87,12 @@ def check_feasible(
     pairs = reachable_pair_count(initial, actions, limit_deg)
     if pairs is not None and pairs > max_pairs:
         units = len(initial)
-        eta = describe_seconds(estimated_seconds(pairs, units, jobs))
+        physics = physics if physics is not None else PhysicsConfig()
+        eta = describe_seconds(estimated_seconds(pairs, units, jobs, physics))
         raise ConfigError(
             f"{what} cannot finish: N={units} has {pairs:,} reachable (shape, target) pairs "
-            f"(limit {max_pairs:,}), about {eta} of physics with {jobs} job(s); use a smaller "
-            "--units or --backend full"
+            f"(limit {max_pairs:,}, the memory of one cache), about {eta} of "
+            f"{physics.engine} physics with {jobs} job(s); use a smaller --units, train on "
+            "demand (train fills only the pairs a run reaches), or --backend full"
         )
     return pairs

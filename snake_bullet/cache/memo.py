@@ -32,7 +32,6 @@ import math
 import os
 import sys
 from collections.abc import Callable, Iterable
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +54,7 @@ from snake_bullet.poses import Pose
 from snake_bullet.robot.generator import urdf_text
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.engines import engine_module, engine_version
 from snake_bullet.storage import default_cache_dir
 
 __all__ = [
@@ -65,7 +65,6 @@ __all__ = [
     "PrimitiveCache",
     "cache_file",
     "physics_key",
-    "pybullet_version",
     "simulation_source",
     "simulation_sources",
 ]
@@ -75,43 +74,45 @@ VERSION = 2
 #: The one friction model whose primitives are exact (rotation invariant).
 CACHE_FRICTION = "coulomb"
 
-#: Where a primitive's simulation starts; the hashed sources are their import closure
-#: (:func:`snake_bullet.cache.sources.import_closure`), read off the code, so a module
-#: the simulation starts to use changes the key without anyone listing it.
-SIMULATION_ENTRIES = ("snake_bullet.cache.primitive", "snake_bullet.sim.world")
+#: Where every primitive's simulation starts, whatever the engine; the engine's own
+#: module (:func:`snake_bullet.sim.engines.engine_module`) is the other entry.  The hashed
+#: sources are their import closure (:func:`snake_bullet.cache.sources.import_closure`),
+#: read off the code, so a module the simulation starts to use changes the key without
+#: anyone listing it.
+SIMULATION_ENTRIES = ("snake_bullet.cache.primitive",)
 
 
-def simulation_sources(root: Path | None = None) -> tuple[Path, ...]:
-    """Every module whose code changes what a primitive is (the URDF text is hashed as
-    such, so the robot package is covered through its output)."""
-    return import_closure(SIMULATION_ENTRIES, PACKAGE_ROOT if root is None else root)
+def simulation_sources(
+    physics: PhysicsConfig | None = None, root: Path | None = None
+) -> tuple[Path, ...]:
+    """Every module whose code changes what a primitive of ``physics``'s engine is (the
+    URDF text is hashed as such, so the robot package is covered through its output)."""
+    engine = engine_module(physics if physics is not None else PhysicsConfig())
+    return import_closure((*SIMULATION_ENTRIES, engine), PACKAGE_ROOT if root is None else root)
 
 
-def simulation_source(root: Path | None = None) -> str:
+def simulation_source(physics: PhysicsConfig | None = None, root: Path | None = None) -> str:
     """The text of every simulation module, each prefixed by its path in the package."""
     root = PACKAGE_ROOT if root is None else root
     return "".join(
         f"== {path.relative_to(root).as_posix()}\n{path.read_text(encoding='utf-8')}"
-        for path in simulation_sources(root)
+        for path in simulation_sources(physics, root)
     )
-
-
-def pybullet_version() -> str:
-    return metadata.version("pybullet")
 
 
 def physics_key(
     spec: UnitSpec, units: int, physics: PhysicsConfig, validity: Validity = DEFAULT_VALIDITY
 ) -> str:
-    """Hash of everything that changes a primitive or its acceptance: URDF text, physics,
-    validity bounds, simulation source, PyBullet version, protocol and format."""
+    """Hash of everything that changes a primitive or its acceptance: URDF text, physics
+    (the engine's name included), validity bounds, simulation source, the engine's
+    library versions, protocol and format."""
     payload = json.dumps(
         {
             "urdf": urdf_text(spec, units),
             "physics": physics.as_dict(),
             "validity": validity.as_dict(),
-            "source": hashlib.sha256(simulation_source().encode()).hexdigest(),
-            "pybullet": pybullet_version(),
+            "source": hashlib.sha256(simulation_source(physics).encode()).hexdigest(),
+            "engine": engine_version(physics),
             "protocol": PROTOCOL,
             "version": VERSION,
         },
@@ -221,7 +222,12 @@ class PrimitiveCache:
                 f"physics: {v.coast_duration:g} s after it the head still drifts "
                 f"{value[4]:.3g} m and turns {math.degrees(value[5]):.3g}° (cache limits "
                 f"{v.max_drift:g} m, {math.degrees(v.max_turn):.3g}°); raise "
-                "physics.solver_iterations(_per_unit) or use --backend full"
+                + (
+                    "physics.solver_iterations(_per_unit)"
+                    if self.physics.engine == "pybullet"
+                    else "physics.hz"
+                )
+                + " or use --backend full"
             )
 
     def get(self, shape: Shape, target: Shape) -> Pose:

@@ -25,6 +25,11 @@ from typing import Any
 from snake_bullet.errors import ConfigError, expected
 
 FRICTION_MODELS = ("coulomb", "native")
+#: The physics engines behind the seam (snake_bullet/sim/engines.py): PyBullet is the
+#: design card's engine and the default; ``mujoco`` (an optional extra) and ``reduced``
+#: (the exact planar model of a chain with prescribed joints, docs/physics.md) run the
+#: same primitive protocol, friction law and joint trajectory.
+ENGINES = ("pybullet", "reduced")
 #: Bodies up to this many units use ``solver_iterations`` as given; each further unit adds
 #: ``solver_iterations_per_unit`` (the paper's snake has 9).
 SOLVER_BASE_UNITS = 9
@@ -54,6 +59,9 @@ def require_positive(name: str, value: object) -> None:
 class PhysicsConfig:
     """Everything that changes the motion of the snake for a given URDF."""
 
+    #: Which engine simulates: ``pybullet`` (default), ``mujoco`` or ``reduced``
+    #: (docs/physics.md#engines).
+    engine: str = "pybullet"
     #: ``coulomb``: explicit per-link anisotropic Coulomb forces in each link's own
     #: frame (rotation invariant, the default); ``native``: PyBullet's
     #: ``anisotropicFriction`` (depends on world heading: docs/physics.md, table R).
@@ -86,6 +94,8 @@ class PhysicsConfig:
     coulomb_time_constant: float = 1.0 / 120.0
 
     def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ConfigError(expected("engine", f"one of {ENGINES}", self.engine))
         if self.friction not in FRICTION_MODELS:
             raise ConfigError(expected("friction", f"one of {FRICTION_MODELS}", self.friction))
         for name in (

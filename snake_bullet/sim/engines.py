@@ -12,12 +12,26 @@ from collections.abc import Sequence
 from types import TracebackType
 from typing import Protocol, Self
 
+from snake_bullet.errors import ConfigError
 from snake_bullet.poses import Pose
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
 
 #: The module that simulates each engine: the entry of its part of the cache key.
-ENGINE_MODULES = {"pybullet": "snake_bullet.sim.world"}
+ENGINE_MODULES = {
+    "pybullet": "snake_bullet.sim.world",
+    "reduced": "snake_bullet.sim.reduced",
+}
+#: The distributions whose versions decide an engine's numbers (hashed into the key).
+ENGINE_DISTRIBUTIONS = {
+    "pybullet": ("pybullet",),
+    "reduced": ("numba", "numpy"),
+}
+#: How a user gets an engine that is not installed.
+INSTALL_HINT = {
+    "pybullet": "pip install pybullet",
+    "reduced": "pip install numba",
+}
 
 
 class SnakeWorld(Protocol):
@@ -47,7 +61,32 @@ class SnakeWorld(Protocol):
 
 def engine_module(physics: PhysicsConfig) -> str:
     """The module that simulates ``physics``: hashed, with its imports, into the key."""
-    return ENGINE_MODULES["pybullet"]
+    return ENGINE_MODULES[physics.engine]
+
+
+def require_engine(engine: str) -> None:
+    """Refuse, in one line naming the install command, an engine whose library is missing.
+
+    Checked without importing the library (``find_spec``), so a refusal costs nothing
+    and comes before any work."""
+    import importlib.util
+
+    for name in ENGINE_DISTRIBUTIONS[engine]:
+        if importlib.util.find_spec(name) is None:
+            raise ConfigError(
+                f"engine {engine!r} needs the {name} package, which is not installed: "
+                f"{INSTALL_HINT[engine]}"
+            )
+
+
+def engine_version(physics: PhysicsConfig) -> str:
+    """The installed versions behind ``physics.engine``, e.g. ``pybullet 3.2.7``: an
+    upgrade can change the numbers, so the cache key hashes them."""
+    from importlib import metadata
+
+    require_engine(physics.engine)
+    names = ENGINE_DISTRIBUTIONS[physics.engine]
+    return ", ".join(f"{name} {metadata.version(name)}" for name in names)
 
 
 def make_world(
@@ -57,7 +96,14 @@ def make_world(
     pose: Pose = (0.0, 0.0, 0.0),
     shape_deg: Sequence[float] | None = None,
 ) -> SnakeWorld:
-    """A world of the engine ``physics`` names, imported only now (pybullet loads here)."""
+    """A world of the engine ``physics`` names, imported only now (the engine's library
+    loads here, so bad input is refused before it)."""
+    physics = physics if physics is not None else PhysicsConfig()
+    require_engine(physics.engine)
+    if physics.engine == "reduced":
+        from snake_bullet.sim.reduced import ReducedWorld
+
+        return ReducedWorld(units, spec, physics, pose, shape_deg)
     from snake_bullet.sim.world import World
 
     return World(units, spec, physics, pose, shape_deg)

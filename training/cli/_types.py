@@ -6,6 +6,7 @@ import argparse
 import math
 import os
 from pathlib import Path
+from typing import Any
 
 
 def _number(text: str, kind: type) -> float | int:
@@ -127,3 +128,27 @@ def int_range(text: str) -> list[int]:
                 f"expected integers like '3,5,7' or '0..10', got {text!r}"
             ) from None
     return values
+
+
+def add_engine_argument(parser: argparse.ArgumentParser, default: str | None = None) -> None:
+    """``--engine``: which physics engine simulates (the config's, else PyBullet)."""
+    from snake_bullet.sim.config import ENGINES
+
+    parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default=default,
+        help="physics engine: pybullet (default) or reduced (the exact planar model; "
+        "docs/physics.md#engines)",
+    )
+
+
+def with_engine(config: Any, engine: str | None) -> Any:
+    """``config`` simulated by ``engine`` (unchanged when ``None``), after checking that
+    the engine's library is installed: one line naming the extra, before any work."""
+    from snake_bullet.sim.engines import require_engine
+
+    if engine is not None and engine != config.physics.engine:
+        config = config.replace(**{"physics.engine": engine})
+    require_engine(config.physics.engine)
+    return config

@@ -6,7 +6,14 @@ import argparse
 import os
 from typing import Any
 
-from training.cli._types import directory, positive_int, worker_count, writable_directory
+from training.cli._types import (
+    add_engine_argument,
+    directory,
+    positive_int,
+    with_engine,
+    worker_count,
+    writable_directory,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -18,6 +25,7 @@ def add_parser(sub: Any) -> None:
         q.add_argument("--config", help="TOML config (default: the paper's values)")
         q.add_argument("--units", type=positive_int, help="number of units N")
         q.add_argument("--cache-dir", type=kind, help="cache directory")
+        add_engine_argument(q)
     fill.add_argument(
         "--jobs",
         type=worker_count,
@@ -44,10 +52,15 @@ def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
     from snake_bullet.cache.memo import PrimitiveCache
     from training.learner.config import load_config
 
-    config = load_config(args.config, **{"robot.units": args.units})
+    config = with_engine(load_config(args.config, **{"robot.units": args.units}), args.engine)
     task = config.task
     check_feasible(
-        task.shape(config.robot.units), task.actions_deg, task.joint_limit_deg, jobs, "cache fill"
+        task.shape(config.robot.units),
+        task.actions_deg,
+        task.joint_limit_deg,
+        jobs,
+        "cache fill",
+        physics=config.physics,
     )
     cache = PrimitiveCache(config.robot.spec, config.robot.units, config.physics, args.cache_dir)
     return config, cache

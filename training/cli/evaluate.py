@@ -9,6 +9,7 @@ from typing import Any
 
 from snake_bullet.errors import ConfigError
 from training.cli._types import (
+    add_engine_argument,
     nonnegative_int,
     positive_float,
     positive_int,
@@ -49,6 +50,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="transfer: print one JSON object")
     p.add_argument("--gif", type=writable_file, help="also write an animated GIF of the rollout")
     p.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
+    add_engine_argument(p)
     p.set_defaults(func=_run)
 
 
@@ -57,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         return _transfer(args)
     from training.run import evaluate
 
-    summary = evaluate(args.run, cache_dir=args.cache_dir, gif=args.gif)
+    summary = evaluate(args.run, cache_dir=args.cache_dir, gif=args.gif, engine=args.engine)
     greedy = summary["greedy"]
     print(
         f"greedy policy: {greedy['outcome']} in {greedy['steps']} steps "
@@ -81,6 +83,7 @@ def _transfer(args: argparse.Namespace) -> int:
         temperature=args.temperature,
         seed=args.seed,
         cache_dir=args.cache_dir,
+        engine=args.engine,
     )
     if args.json:
         print(json.dumps(result))

@@ -13,6 +13,7 @@ from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import rollout, summarize
 from snake_bullet.sim.config import FRICTION_MODELS, PhysicsConfig
 from training.cli._types import (
+    add_engine_argument,
     finite_float,
     positive_float,
     positive_int,
@@ -45,6 +46,7 @@ def add_parser(subparsers: Any) -> None:
         "--hz", type=positive_float, default=PhysicsConfig.hz, help="physics substeps per second"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_engine_argument(parser, default=PhysicsConfig.engine)
     parser.add_argument(
         "--backend",
         choices=BACKENDS,
@@ -62,7 +64,10 @@ def add_parser(subparsers: Any) -> None:
 
 
 def _physics(args: argparse.Namespace) -> PhysicsConfig:
-    return PhysicsConfig(friction=args.friction, hz=args.hz)
+    from snake_bullet.sim.engines import require_engine
+
+    require_engine(args.engine)
+    return PhysicsConfig(engine=args.engine, friction=args.friction, hz=args.hz)
 
 
 def _simulate(

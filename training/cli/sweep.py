@@ -8,7 +8,14 @@ import sys
 import time
 from typing import Any
 
-from training.cli._types import int_range, max_local_jobs, positive_int, writable_directory
+from training.cli._types import (
+    add_engine_argument,
+    int_range,
+    max_local_jobs,
+    positive_int,
+    with_engine,
+    writable_directory,
+)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -77,6 +84,7 @@ def add_parser(subparsers: Any) -> None:
         "--figure-prefix", default="sweep_", help="figure file name prefix (default sweep_)"
     )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    add_engine_argument(parser)
     parser.set_defaults(func=_run)
 
 
@@ -108,7 +116,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(
             expected("--jobs with --executor local", f"at most {max_local_jobs()}", args.jobs)
         )
-    config = load_config(args.config)
+    config = with_engine(load_config(args.config), args.engine)
     trials = args.trials if args.trials is not None else config.learning.trials
     pasts = study_pasts if args.past == "study" else args.past
     cells = plan_cells(args.units, pasts, range(args.seeds), trials, args.encodings, args.goals)

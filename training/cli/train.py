@@ -7,7 +7,14 @@ import sys
 from typing import Any
 
 from snake_bullet.backends import BACKENDS
-from training.cli._types import nonnegative_int, positive_int, worker_count, writable_directory
+from training.cli._types import (
+    add_engine_argument,
+    nonnegative_int,
+    positive_int,
+    with_engine,
+    worker_count,
+    writable_directory,
+)
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
@@ -16,6 +23,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--past", type=nonnegative_int, help="action memory p")
     p.add_argument("--backend", choices=BACKENDS, help="simulation backend")
     p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
+    add_engine_argument(p)
     p.add_argument(
         "--cache-dir",
         type=writable_directory,
@@ -34,9 +42,11 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
             "encoding.past": args.past,
             "backend": args.backend,
             "physics.friction": args.friction,
+            "physics.engine": args.engine,
             **extra,
         },
     )
+    config = with_engine(config, None)
     backend, note = choose_backend(args.backend, config.physics.friction, config.backend)
     if note is not None:
         print(note, file=sys.stderr)
@@ -107,7 +117,11 @@ def _run(args: argparse.Namespace) -> int:
         out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
     del load_config
     # Only now: the learner pulls in numba (~0.2 CPU-s), which a refused config never needs.
-    from training.run import Interrupted, train
+    from training.run import Interrupted, check_train_feasible, train
+
+    note = check_train_feasible(config, args.jobs, args.prefill)
+    if note is not None:
+        print(f"snake-bullet train: {note}", file=sys.stderr)
 
     bars: list[Any] = []  # created on the first update, after any cache pre-fill bar
 

@@ -89,7 +89,8 @@ class Sweep:
         from training.run import check_train_feasible
 
         for units in sorted({c.units for c in cells}):  # the cache's own limits first
-            check_train_feasible(config.replace(**{"robot.units": units}), jobs)
+            trials = max(c.trials for c in cells if c.units == units)
+            check_train_feasible(config.replace(**{"robot.units": units}), jobs, trials=trials)
         # Validates every cell and refuses a grid that cannot run, before anything runs.
         self.estimate = check_grid(config, cells, jobs or os.cpu_count() or 1)
         self.aliasing_episodes = aliasing_episodes

@@ -3,9 +3,12 @@
 Checked before any cell, pre-fill or file (cheap checks before expensive work):
 
 * **cells**: at most :data:`MAX_CELLS` (a grid is planned in memory);
-* **N**: the primitives a cold cache must simulate for each N, counted exactly
-  without expanding the graph (``count_reachable``; mirror symmetry simulates half);
-  above :data:`MAX_PRIMITIVES` (about a CPU-day) the cache cannot be filled;
+* **N**: the primitives a cold cache may have to simulate for each N, without expanding
+  the graph: every reachable pair where the sweep prefills (N <= 11), else at worst a new
+  pair per agent step of its cells, never more than the reachable pairs (counted in
+  closed form; mirror symmetry simulates half).  Refused when that takes more than
+  :data:`MAX_FILL_HOURS` in the engine's cost model, naming the reduced engine's
+  estimate where it would fit;
 * **p**: the state index must fit int64 (``TrainConfig`` refuses it, for every cell
   config built here), and the Q-table of one cell -- dense when it
   fits ``learning.qtable_budget_mb``, else sparse and bounded by one entry per agent
@@ -21,14 +24,17 @@ import os
 from collections.abc import Sequence
 from typing import Any, Protocol
 
-from snake_bullet.cache.cost import estimated_seconds
+from snake_bullet.cache.cost import describe_seconds, estimated_seconds, faster_engine_hint
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import reachable_pair_count
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
+from training.learner.task import should_prefill
 
 MAX_CELLS = 100_000
-MAX_PRIMITIVES = 500_000
+#: A grid whose worst-case physics takes longer than this (wall hours over its jobs) is
+#: refused, as a training run's is (``training.run.MAX_ON_DEMAND_HOURS``).
+MAX_FILL_HOURS = 10.0
 MAX_AGENT_STEPS = 10**12
 #: Bytes per sparse Q entry (dict slot, int key, float value), as ``QTable.memory_bytes``.
 SPARSE_ENTRY_BYTES = 100
@@ -71,21 +77,29 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
     check_cell_count(len(cells))
     configs = [cell.config(base) for cell in cells]
     primitives: dict[int, int | None] = {}
-    for config in configs:
-        units = config.robot.units
-        if units not in primitives and config.backend == "cached":
-            task = config.task
-            primitives[units] = needed = reachable_pair_count(
-                task.shape(units), task.actions_deg, task.joint_limit_deg
+    for units in sorted({c.robot.units for c in configs if c.backend == "cached"}):
+        at_n = [c for c in configs if c.robot.units == units]
+        config, task = at_n[0], at_n[0].task
+        reachable = reachable_pair_count(task.shape(units), task.actions_deg, task.joint_limit_deg)
+        if should_prefill(config):
+            needed = reachable
+        else:  # on demand the cells (sharing one cache) reach at worst a new pair per step
+            needed = 2 * sum(c.learning.trials * c.task.max_steps for c in at_n)
+            needed = needed if reachable is None else min(needed, reachable)
+        primitives[units] = needed
+        if needed is None:
+            continue
+        seconds = estimated_seconds(needed, units, jobs, config.physics)
+        if seconds > MAX_FILL_HOURS * 3600:
+            hint = faster_engine_hint(needed, units, jobs, config.physics)
+            raise ConfigError(
+                f"sweep N={units}: its cells may need up to {needed // 2:,} simulated steps "
+                f"({needed:,} of {reachable if reachable is not None else 'uncounted':,} "
+                f"reachable (shape, target) pairs; mirror halves them), about "
+                f"{describe_seconds(seconds)} of {config.physics.engine} physics with "
+                f"{jobs} job(s), over the {MAX_FILL_HOURS:g} h limit{hint}; or use smaller "
+                "N or fewer trials"
             )
-            if needed is not None and needed // 2 > MAX_PRIMITIVES:
-                hours = estimated_seconds(needed, units, jobs=1) / 3600
-                raise ConfigError(
-                    f"sweep N={units}: a cold primitive cache needs about {needed // 2:.2g} "
-                    f"simulated steps ({needed:,} reachable (shape, target) pairs, mirror "
-                    f"halves them; ~{hours:,.0f} CPU-hours), more than the {MAX_PRIMITIVES:,} "
-                    "a sweep fills; use smaller N"
-                )
     memory = _memory_bytes()
     worst_table = 0
     for config in configs:
@@ -103,7 +117,9 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
             f"sweep grid: up to {steps:.2g} agent steps (trials x step cap over "
             f"{len(cells):,} cells), more than {MAX_AGENT_STEPS:.0e}; use fewer cells or trials"
         )
-    fill = sum(estimated_seconds(p, n, jobs=1) for n, p in primitives.items() if p is not None)
+    fill = sum(
+        estimated_seconds(p, n, 1, base.physics) for n, p in primitives.items() if p is not None
+    )
     return {
         "cells": len(cells),
         "max_agent_steps": steps,

@@ -118,9 +118,11 @@ def transfer(
     temperature: float | None = None,
     seed: int = 0,
     cache_dir: str | None = None,
+    engine: str | None = None,
 ) -> dict[str, Any]:
     """Greedy (one deterministic trial) and, with ``stochastic``, ``episodes`` Boltzmann
-    trials of a finished run's policy on a body of ``units`` (default: its own N)."""
+    trials of a finished run's policy on a body of ``units`` (default: its own N),
+    simulated by ``engine`` (default: the run's)."""
     from training.run import Run
 
     run = Run.open_existing(run_dir)
@@ -129,6 +131,8 @@ def transfer(
         raise RunDirError(f"{str(run.dir)!r} has no qtable.npz (the run has not finished)")
     source = run.config
     target = target_config(source, source.robot.units if units is None else units)
+    if engine is not None:
+        target = target.replace(**{"physics.engine": engine})
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ConfigError(expected("episodes", "an integer >= 1", episodes))
     temp = source.learning.temperature if temperature is None else temperature
