@@ -29,7 +29,7 @@ FRICTION_MODELS = ("coulomb", "native")
 #: design card's engine and the default; ``mujoco`` (an optional extra) and ``reduced``
 #: (the exact planar model of a chain with prescribed joints, docs/physics.md) run the
 #: same primitive protocol, friction law and joint trajectory.
-ENGINES = ("pybullet", "reduced")
+ENGINES = ("pybullet", "mujoco", "reduced")
 #: Bodies up to this many units use ``solver_iterations`` as given; each further unit adds
 #: ``solver_iterations_per_unit`` (the paper's snake has 9).
 SOLVER_BASE_UNITS = 9

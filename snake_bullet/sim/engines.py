@@ -20,16 +20,19 @@ from snake_bullet.sim.config import PhysicsConfig
 #: The module that simulates each engine: the entry of its part of the cache key.
 ENGINE_MODULES = {
     "pybullet": "snake_bullet.sim.world",
+    "mujoco": "snake_bullet.sim.mujoco_world",
     "reduced": "snake_bullet.sim.reduced",
 }
 #: The distributions whose versions decide an engine's numbers (hashed into the key).
 ENGINE_DISTRIBUTIONS = {
     "pybullet": ("pybullet",),
+    "mujoco": ("mujoco",),
     "reduced": ("numba", "numpy"),
 }
 #: How a user gets an engine that is not installed.
 INSTALL_HINT = {
     "pybullet": "pip install pybullet",
+    "mujoco": "pip install 'snake-bullet[mujoco]'",
     "reduced": "pip install numba",
 }
 
@@ -100,6 +103,10 @@ def make_world(
     loads here, so bad input is refused before it)."""
     physics = physics if physics is not None else PhysicsConfig()
     require_engine(physics.engine)
+    if physics.engine == "mujoco":
+        from snake_bullet.sim.mujoco_world import MujocoWorld
+
+        return MujocoWorld(units, spec, physics, pose, shape_deg)
     if physics.engine == "reduced":
         from snake_bullet.sim.reduced import ReducedWorld
 

@@ -48,15 +48,13 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose, relative
 from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.trajectory import cosine_profile
 
 #: ``(dx, dy, dyaw, residual speed m/s, drift m, turn rad)``, as a cached primitive.
 Value = tuple[float, float, float, float, float, float]
 
-#: btMultiBody's default m_linearDamping = m_angularDamping = 0.04 (btMultiBody.cpp),
-#: each used as both DAMPING_K1 and DAMPING_K2, on every link and on the base.
-BULLET_DAMPING = 0.04
 
 INTEGRATORS = {"naive": 0, "momentum": 1, "bullet": 2}
 
@@ -377,6 +375,7 @@ class _Params:
         damping: float,
         integrator: str,
         lagged_frames: bool,
+        inertia: str = "bullet",
     ) -> None:
         _check_physics(physics)
         if integrator not in INTEGRATORS:
@@ -401,7 +400,7 @@ class _Params:
         k = float(damping)
         self.args: tuple[Any, ...] = (
             np.full(n1, m),
-            np.full(n1, spec.inertia_diagonal()[2]),
+            np.full(n1, link_inertia(spec, inertia)[2]),
             float(spec.link_length),
             float(physics.dt),
             1.0 / physics.coulomb_time_constant,
@@ -433,11 +432,14 @@ class ReducedWorld:
         damping: float = BULLET_DAMPING,
         integrator: str = "bullet",
         lagged_frames: bool = True,
+        inertia: str = "bullet",
     ) -> None:
         self.units = validate_units(units)
         self.spec = spec if spec is not None else UnitSpec()
         self.physics = physics if physics is not None else PhysicsConfig()
-        self._p = _Params(self.units, self.spec, self.physics, damping, integrator, lagged_frames)
+        self._p = _Params(
+            self.units, self.spec, self.physics, damping, integrator, lagged_frames, inertia
+        )
         self._state = np.zeros(state_size(self.units))
         self._targets = np.zeros(self.units)
         self._zero = np.zeros(self.units)
@@ -555,6 +557,7 @@ def simulate(
     damping: float = BULLET_DAMPING,
     integrator: str = "bullet",
     lagged_frames: bool = True,
+    inertia: str = "bullet",
 ) -> Value:
     """One primitive, ``(dx, dy, dyaw, residual speed, drift, turn)``, as
     :func:`snake_bullet.cache.primitive.simulate_primitive` gives it for
@@ -562,10 +565,10 @@ def simulate(
     units = validate_units(units)
     spec = spec if spec is not None else UnitSpec()
     physics = physics if physics is not None else PhysicsConfig()
-    key = (units, spec, physics, damping, integrator, lagged_frames)
+    key = (units, spec, physics, damping, integrator, lagged_frames, inertia)
     params = _PARAMS.get(key)
     if params is None:
-        params = _Params(units, spec, physics, damping, integrator, lagged_frames)
+        params = _Params(units, spec, physics, damping, integrator, lagged_frames, inertia)
         _PARAMS[key] = params
     shape = [float(a) for a in shape_deg]
     target = [float(a) for a in target_deg]

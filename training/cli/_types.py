@@ -138,8 +138,8 @@ def add_engine_argument(parser: argparse.ArgumentParser, default: str | None = N
         "--engine",
         choices=ENGINES,
         default=default,
-        help="physics engine: pybullet (default) or reduced (the exact planar model; "
-        "docs/physics.md#engines)",
+        help="physics engine: pybullet (default), mujoco (the mujoco extra) or reduced "
+        "(the exact planar model; docs/physics.md#engines)",
     )
 
 
