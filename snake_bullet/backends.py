@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Protocol
 
+from snake_bullet.cache.cost import primitive_ms
 from snake_bullet.cache.fill import OnDemand
 from snake_bullet.cache.memo import CACHE_FRICTION, PrimitiveCache
 from snake_bullet.errors import ConfigError, expected
@@ -30,6 +31,9 @@ from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
 
 BACKENDS = ("cached", "full")
+#: Below this estimated cost per primitive (ms, :func:`snake_bullet.cache.cost.primitive_ms`)
+#: on-demand misses are simulated in process rather than by worker processes.
+IN_PROCESS_MS = 5.0
 
 
 class Backend(Protocol):
@@ -184,9 +188,16 @@ def make_backend(
     jobs: int = 1,
     progress: bool = True,
 ) -> Backend:
-    """``jobs`` workers simulate missing primitives on demand (cached backend only)."""
+    """``jobs`` workers simulate missing primitives on demand (cached backend only).
+
+    An engine whose primitive costs less than :data:`IN_PROCESS_MS` simulates its misses
+    in this process whatever ``jobs`` says: a worker round trip costs more than the
+    primitive (N = 21 on the reduced engine, 1,000 trials: 18.5 s in process, 80.9 s
+    with two workers)."""
     if name == "cached":
         cache = PrimitiveCache(spec, units, physics, cache_dir, notify=notify)
+        if primitive_ms(units, physics) < IN_PROCESS_MS:
+            jobs = 1
         ondemand = OnDemand(cache, graph, jobs=jobs, progress=progress)
         return CachedBackend(cache, graph, ondemand)
     if name == "full":
