@@ -254,6 +254,46 @@ def test_hot_loop_boundaries_match_the_task(goal, outcome, steps):
     assert [r.outcome for r in results] == [None] * (steps - 1) + [outcome]
 
 
+@pytest.mark.parametrize(
+    ("goal", "outcome", "steps"),
+    [
+        ((1.0, 1.0), PENALTY_DIRECTION, 2),
+        ((1.0, -1.0), PENALTY_DIRECTION, 2),
+        ((1.5, 0.0), SUCCESS, 1),
+        ((2.5, 0.0), SUCCESS, 2),
+    ],
+)
+def test_compiled_kernel_boundaries_match_the_task(goal, outcome, steps, monkeypatch):
+    """The same boundaries in the compiled kernel: on a *pure* backend the trainer runs
+    ``training/learner/kernel.py``, and every step lands exactly on 0.5 m or ±90°.
+
+    The readable loop is made to fail, the trainer must have built its ``CompiledLoop``,
+    and the backend must be asked each (node, action) once (the readable loop asks every
+    step), so the test cannot pass on the readable path.
+
+    Mutation: the kernel's goal test ``dist <= goal_r`` -> ``dist < goal_r`` fails this
+    (the 0.5 m cases continue and end in a direction penalty). Mutation: its heading
+    limit ``rel > dir_lim`` -> ``rel >= dir_lim`` fails this (the +90° case stops at
+    step 1), and ``rel < -dir_lim`` -> ``rel <= -dir_lim`` too (the -90° case).
+    """
+
+    def no_readable_loop(self, count):
+        raise AssertionError("the readable loop ran; the kernel was meant to")
+
+    monkeypatch.setattr(Trainer, "_run_readable", no_readable_loop)
+    config = learner_config(**{"task.start": (0.0, 0.0, 0.0), "task.goal": goal})
+    backend = constant_backend((1.0, 0.0, 0.0), pure=True)
+    trainer = Trainer(config, backend=backend)
+    trainer.run_trials(5)
+    assert trainer._loop is not None  # the compiled loop ran
+    assert len(backend.calls) == len(set(backend.calls)) < sum(trainer.history.steps)
+    assert trainer.history.outcome == [outcome] * 5
+    assert trainer.history.steps == [steps] * 5
+    task = _task(config, constant_backend((1.0, 0.0, 0.0)))
+    results = [task.step(0) for _ in range(steps)]
+    assert [r.outcome for r in results] == [None] * (steps - 1) + [outcome]
+
+
 # -- the hot loop against the readable task ------------------------------------------------------
 def _replay(config, trials: int):
     """ReachTask + boltzmann_choice + eq. (1), fed the trainer's uniforms."""
