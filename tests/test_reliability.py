@@ -306,6 +306,47 @@ def test_ctrl_c_while_writing_results_keeps_the_checkpoint_and_resumes(
     )
 
 
+def test_resume_continues_from_the_checkpointed_state(prepared: Path, tmp_path: Path):
+    """``train --resume`` starts from the checkpoint's Q-table, history and RNG, not from
+    trial 0.
+
+    A run is created at 5 trials whose Q-table was then set to favour the head action
+    -5° by 100 in every state, which no fresh run could have learnt: the next trials bend
+    the head into its joint limit at once.  Resumed to 12 trials through the CLI, its history
+    must be the checkpoint's 5 rows followed by what the same in-memory trainer does next,
+    and its Q-table that trainer's. A deterministic fresh start would write the same bytes
+    as an uninterrupted run, so this is what tells a resume from a restart.
+
+    Mutation: ``Run.load_checkpoint`` returning before ``trainer.load_state_arrays``
+    (training/run.py) fails this: the run restarts from trial 0 on a zero table.
+    """
+    from training.run import history_csv
+
+    cache = shutil.copytree(prepared / CACHE, tmp_path / CACHE)
+    config = _tiny()
+    trainer = Trainer(config, cache_dir=str(cache))
+    with trainer:
+        trainer.run_trials(5)
+        trainer.qtable.dense_array().reshape(-1, 2)[:, 0] = 100.0
+        Run(tmp_path / RUN, config).create(trainer)  # config.toml + the 5-trial checkpoint
+        checkpointed = history_csv(trainer.history)
+        trainer.run_trials(7)  # what the resumed run must do next
+        expected = history_csv(trainer.history)
+        qtable = trainer.qtable
+    fresh = Trainer(config.replace(**{"learning.trials": 12}), cache_dir=str(cache))
+    with fresh:
+        fresh.learn()
+    assert history_csv(fresh.history) != expected  # a restart is told apart
+    assert not fresh.qtable.equals(qtable)
+
+    argv = ["train", "--out", str(tmp_path / RUN), "--resume", "--trials", "12"]
+    assert main([*argv, "--cache-dir", str(cache), "--jobs", "1"]) == 0
+    written = (tmp_path / RUN / "history.csv").read_text()
+    assert written.startswith(checkpointed)
+    assert written == expected
+    assert QTable.load(tmp_path / RUN / "qtable.npz").equals(qtable)
+
+
 def test_disk_full_is_one_line_and_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch
 ):
