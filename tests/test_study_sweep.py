@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from snake_bullet.cache.cost import MS_AT_9
@@ -52,6 +53,43 @@ def test_mean_interval_is_the_t_interval() -> None:
     assert mean == pytest.approx(0.6) and half == pytest.approx(12.706 * 0.1)
     assert mean_interval([0.4]) == (0.4, None)
     assert mean_interval([1.0, 1.0, 1.0])[1] == 0.0
+
+
+#: Exact two-sided 95% Student t quantiles t_{0.975, df}: scipy.stats.t.ppf(0.975, df)
+#: (scipy 1.17.1), hard-coded so the test runs without scipy; 4.303 and 2.776 in printed
+#: t tables.
+T975_EXACT = {2: 4.302652729749464, 4: 2.7764451051977987}
+
+
+@pytest.mark.parametrize(
+    "values",
+    [[0.2, 0.5, 0.8], [0.1, 0.3, 0.5, 0.7, 0.9]],
+    ids=["3-seeds", "5-seeds"],
+)
+def test_mean_interval_uses_the_t_quantile_of_its_seed_count(values) -> None:
+    """3 and 5 seeds use t with 2 and 4 degrees of freedom (the table keeps 3 decimals, so
+    it agrees within half a unit of the third, < 2.5e-4 relative).
+
+    Mutation: replacing the quantile in ``mean_interval`` (training/report/sweep_results.py)
+    with the 2-seed constant 12.706 fails this; so does the off-by-one
+    ``_T975[len(data) - 1]`` (3.182 for 3 seeds).
+    """
+    df = len(values) - 1
+    mean, half = mean_interval(values)
+    sd = float(np.std(values, ddof=1))
+    assert mean == pytest.approx(float(np.mean(values)), abs=1e-15)
+    assert half == pytest.approx(T975_EXACT[df] * sd / np.sqrt(len(values)), rel=2.5e-4)
+
+
+def test_the_reference_t_quantiles_are_scipys() -> None:
+    """The hard-coded references are scipy's quantiles (skipped without scipy).
+
+    Mutation: a digit changed in ``T975_EXACT`` (4.302652729749464 -> 4.302662729749464)
+    fails this.
+    """
+    stats = pytest.importorskip("scipy.stats", reason="scipy is not installed")
+    for df, t in T975_EXACT.items():
+        assert float(stats.t.ppf(0.975, df)) == pytest.approx(t, rel=1e-12)
 
 
 def test_aliasing_counts() -> None:
