@@ -201,6 +201,29 @@ def test_random_sampling_is_seeded() -> None:
     assert a == b
 
 
+def test_random_sampling_follows_its_rng() -> None:
+    """The random starts are drawn from the given generator: the same seed gives the same
+    starts and counts, two seeds give different ones (N = 6 has 11^6 grid shapes, so 50
+    draws of two seeds coincide with probability ~0).
+
+    Mutation: ``_starts`` drawing from ``np.random.default_rng(0)`` instead of ``rng``
+    (training/study/markov.py) fails this.
+    """
+
+    def details(seed: int) -> dict[str, int | float]:
+        return markov_details(6, 5, initial="random", rng=np.random.default_rng(seed), samples=50)
+
+    assert details(3) == details(3)
+    assert details(3) != details(4)
+    assert details(3)["state_history_pairs"] != details(4)["state_history_pairs"]
+
+    def starts(seed: int) -> list[tuple[int, ...]]:
+        return _starts(6, "random", np.random.default_rng(seed), 50, 25)
+
+    assert starts(3) == starts(3)
+    assert starts(3) != starts(4)
+
+
 def test_cli_json(main, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["markov-check", "--units", "3", "--past", "2", "--angle-bin", "5", "--json"]) == 0
     out = capsys.readouterr().out
