@@ -92,7 +92,8 @@ def test_a_cache_of_other_physics_fails_the_check(tmp_path) -> None:
     assert error[0] < 0.01 and error[1] < 1.0  # what the old bounds let through
 
 
-def _learn(backend: str | Backend, tmp_path) -> Trainer:
+def _learn(backend: str | Backend, tmp_path) -> tuple[Trainer, list[Pose]]:
+    """A short seeded run, and the head poses of its greedy rollout afterwards."""
     config = learner_config(**{"learning.trials": 6, "task.goal": (-0.6, 0.6)})
     if isinstance(backend, str):
         trainer = Trainer(config.replace(backend=backend), cache_dir=str(tmp_path))
@@ -100,17 +101,40 @@ def _learn(backend: str | Backend, tmp_path) -> Trainer:
         trainer = Trainer(config, backend=backend)
     with trainer:
         trainer.learn()
-    return trainer
+        poses = trainer.greedy_rollout()["poses"]
+    return trainer, poses
 
 
 def test_training_outcomes_agree_between_backends(tmp_path) -> None:
     """A short seeded run: the same outcomes, step counts, returns and Q-table on both
-    backends; a backend that never moves gives another history or Q-table (so the
-    comparison can fail)."""
-    cached_run, full_run_ = _learn("cached", tmp_path), _learn("full", tmp_path)
+    backends, and the same head poses along the greedy rollout of the learnt table to
+    within the N = 3 fidelity bound; a backend that never moves gives another history,
+    Q-table or path (so the comparison can fail).
+
+    The history and the Q-table alone depend only on the state bins, which the few
+    millimetres a 3-unit snake moves per step do not change; the poses do depend on every
+    component of each displacement.
+
+    Mutation: the cached backend's ``transition`` returning ``(dy, dx, dθ)`` instead of
+    ``(dx, dy, dθ)`` (snake_bullet/backends.py) fails this: the poses differ by 4 mm
+    after one step, the history and Q-table do not.
+    """
+    (cached_run, cached_poses), (full_run_, full_poses) = (
+        _learn("cached", tmp_path),
+        _learn("full", tmp_path),
+    )
     assert full_run_.history == cached_run.history
     assert np.array_equal(full_run_.qtable.values, cached_run.qtable.values)
-    still = _learn(constant_backend((0.0, 0.0, 0.0)), tmp_path)
-    assert still.history != cached_run.history or not np.array_equal(
-        still.qtable.values, cached_run.qtable.values
+    pos_bound, yaw_bound = BOUNDS[3]
+    assert len(cached_poses) == len(full_poses) > 2
+    for (x, y, yaw), (fx, fy, fyaw) in zip(cached_poses, full_poses, strict=True):
+        assert math.hypot(x - fx, y - fy) <= pos_bound
+        assert abs(math.degrees(yaw - fyaw)) <= yaw_bound
+    x0, y0, _ = full_poses[0]
+    assert max(math.hypot(x - x0, y - y0) for x, y, _ in full_poses) > 100 * pos_bound
+    still, still_poses = _learn(constant_backend((0.0, 0.0, 0.0)), tmp_path)
+    assert (
+        still.history != cached_run.history
+        or not np.array_equal(still.qtable.values, cached_run.qtable.values)
+        or still_poses != cached_poses
     )
