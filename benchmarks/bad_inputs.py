@@ -158,6 +158,11 @@ UNWRITABLE = "n" * 256
 NO_MKDIR = "/proc/snake-bullet"
 
 
+#: A size far past every bound (``10**9``): each of these once ran for minutes or
+#: without end (or built a billion-element tuple) before anything said no.
+HUGE = "1000000000"
+
+
 def _resume(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
     argv = ("train", "--out", RUN, "--cache-dir", CACHE, "--resume", *flags)
     return Case(name, what, argv, needs_run=True, expect=expect, **kwargs)
@@ -176,6 +181,17 @@ CASES: tuple[Case, ...] = (
     _flags("seed-neg", "seed −1", "--seed", "--seed", "-1"),
     _flags("jobs-huge", "--jobs 1000000 (a million worker processes)", "4 per core",
            "--jobs", "1000000"),
+    _flags("units-huge", "--units 10^9 (a billion-joint body)",
+           "argument --units: expected at most 1,000", "--units", HUGE),
+    _flags("past-huge", "--past 10^9 (its int64 check computed a billion-digit power)",
+           "must fit int64", "--past", HUGE),
+    _flags("trials-huge", "--trials 10^9 (weeks, and a history too large for memory)",
+           "argument --trials: expected at most 1,000,000", "--trials", HUGE),
+    _flags("checkpoint-every-huge", "--checkpoint-every 10^9",
+           "argument --checkpoint-every: expected at most 1,000,000", "--checkpoint-every", HUGE),
+    _flags("full-units-1000", "--backend full --units 1000 (more solver iterations per "
+           "substep than a step may take; refused before its URDF)", "solver iterations",
+           "--backend", "full", "--units", "1000"),
     # -- config values -------------------------------------------------------------------
     _config("units-0-config", "robot.units = 0", "units", **{"robot.units": 0}),
     _config("units-float-config", "robot.units = 2.5", "units", **{"robot.units": 2.5}),
@@ -183,6 +199,17 @@ CASES: tuple[Case, ...] = (
     _config("past-64-config", "encoding.past = 64", "must fit int64", **{"encoding.past": 64}),
     _config("trials-0-config", "learning.trials = 0", "learning.trials", **{"learning.trials": 0}),
     _config("seed-neg-config", "learning.seed = -1", "learning.seed", **{"learning.seed": -1}),
+    _config("units-huge-config", "robot.units = 10^9", "robot.units: expected at most 1000",
+            **{"robot.units": 10**9}),
+    _config("past-huge-config", "encoding.past = 10^9", "must fit int64",
+            **{"encoding.past": 10**9}),
+    _config("trials-huge-config", "learning.trials = 10^9",
+            "learning.trials: expected at most 1,000,000", **{"learning.trials": 10**9}),
+    _config("checkpoint-huge-config", "learning.checkpoint_every = 10^9",
+            "learning.checkpoint_every: expected at most 1,000,000",
+            **{"learning.checkpoint_every": 10**9}),
+    _config("max-steps-huge-config", "task.max_steps = 10^9 (one trial of a billion steps)",
+            "task.max_steps: expected at most 100,000", **{"task.max_steps": 10**9}),
     _config("goal-nan", "goal NaN", "task.goal[0]", **{"task.goal": [float("nan"), 1.0]}),
     _config("goal-inf", "goal inf", "task.goal[1]", **{"task.goal": [-1.0, float("inf")]}),
     _config("goal-at-start", "goal inside the start radius", "goal_radius",
@@ -243,6 +270,8 @@ CASES: tuple[Case, ...] = (
     ),
     # -- generate ------------------------------------------------------------------------
     _generate("gen-units-0", "generate: units 0", "--units", "--units", "0"),
+    _generate("gen-units-huge", "generate: units 10^9", "argument --units: expected at most",
+              "--units", HUGE),
     _generate("gen-link", "generate: link length ≤ 2 × radius", "link_length/2",
               "--units", "2", "--link-length", "0.05"),
     _generate("gen-radius", "generate: radius ≥ link_length/2", "radius",
@@ -274,6 +303,19 @@ CASES: tuple[Case, ...] = (
          "--actions", "++++++"), expect="±25° limit"),
     Case("rollout-hz-huge", "rollout: --hz 1e9", ("rollout", "--units", "2", "--actions", "+",
          "--hz", "1e9"), expect="hz: expected <= 10000"),
+    Case("rollout-units-huge", "rollout: --units 10^9", ("rollout", "--units", HUGE,
+         "--actions", "+"), expect="argument --units: expected at most"),
+    # -- markov-check and spaces ---------------------------------------------------------
+    Case("markov-units-huge", "markov-check: --units 10^9", ("markov-check", "--units", HUGE,
+         "--past", "1"), expect="argument --units: expected at most"),
+    Case("markov-past-huge", "markov-check: --past 10^9 (its size estimate allocated masks "
+         "per step of memory)", ("markov-check", "--units", "3", "--past", HUGE),
+         expect="max(P, N - 1) <= 64"),
+    Case("markov-samples-huge", "markov-check: --samples 10^9", ("markov-check", "--units", "6",
+         "--past", "1", "--initial", "random", "--samples", HUGE),
+         expect="at most 20,000,000 random starts"),
+    Case("spaces-units-huge", "spaces: --units 10^9", ("spaces", "--units", HUGE),
+         expect="units: expected at most 1000"),
     Case("rollout-gif-unwritable", "rollout: --gif cannot be created", ("rollout", "--units",
          "2", "--actions", "+", "--cache-dir", CACHE, "--gif", f"{UNWRITABLE}/r.gif"),
          expect="cannot write"),
@@ -287,6 +329,20 @@ CASES: tuple[Case, ...] = (
     _sweep("sweep-seeds-0", "sweep: --seeds 0", "--seeds", "--out", "sweep", "--seeds", "0"),
     _sweep("sweep-jobs-huge", "sweep: --jobs 1000000 on the local executor", "--jobs",
            "--out", "sweep", "--jobs", "1000000"),
+    _sweep("sweep-jobs-huge-ray", "sweep: --jobs 10^9 with --executor ray (a local Ray of a "
+           "billion CPUs; the pre-fill's processes)", "4 per core", "--out", "sweep", "--jobs",
+           HUGE, "--executor", "ray"),
+    _sweep("sweep-units-huge", "sweep: --units 10^9", "sweep units: expected at most 1000",
+           "--out", "sweep", "--units", HUGE),
+    _sweep("sweep-past-huge", "sweep: --past 10^9", "must fit int64", "--out", "sweep",
+           "--past", HUGE),
+    _sweep("sweep-seeds-huge", "sweep: --seeds 10^9", "argument --seeds: expected at most "
+           "100,000", "--out", "sweep", "--seeds", HUGE),
+    _sweep("sweep-trials-huge", "sweep: --trials 10^9", "argument --trials: expected at most",
+           "--out", "sweep", "--trials", HUGE),
+    _sweep("sweep-aliasing-huge", "sweep: --aliasing-episodes 10^9 (after every cell)",
+           "argument --aliasing-episodes: expected at most", "--out", "sweep",
+           "--aliasing-episodes", HUGE),
     _sweep("sweep-config", "sweep: config with physics.hz = 1e9", "hz: expected <= 10000",
            "--out", "sweep", "--config", "bad.toml",
            files={"bad.toml": tiny_toml(**{"physics.hz": 1e9})}),
@@ -302,6 +358,13 @@ CASES: tuple[Case, ...] = (
     Case("cache-fill-config", "cache fill: config with physics.hz = 1e9", ("cache", "fill",
          "--config", "bad.toml", "--cache-dir", CACHE),
          {"bad.toml": tiny_toml(**{"physics.hz": 1e9})}, expect="hz: expected <= 10000"),
+    Case("cache-fill-units-huge", "cache fill: --units 10^9", ("cache", "fill", "--units", HUGE,
+         "--cache-dir", CACHE), expect="argument --units: expected at most"),
+    Case("cache-info-units-huge", "cache info: --units 10^9", ("cache", "info", "--units", HUGE,
+         "--cache-dir", CACHE), expect="argument --units: expected at most"),
+    Case("cache-fill-shard-huge", "cache fill: --shard-size 10^9", ("cache", "fill", "--units",
+         "2", "--cache-dir", CACHE, "--shard-size", HUGE),
+         expect="argument --shard-size: expected at most 1,000,000"),
     Case("cache-info-file", "cache info: --cache-dir is a file", ("cache", "info", "--units",
          "2", "--cache-dir", "afile"), {"afile": "x"}, expect="is a file"),
     Case("cache-info-native", "cache info: native friction has no cache", ("cache", "info",
@@ -314,6 +377,15 @@ CASES: tuple[Case, ...] = (
     Case("baselines-whole-body-9", "baselines: --whole-body-units 9 (table too large)",
          ("baselines", "--units", "2", "--trials", "5", "--cache-dir", CACHE, "--out", "b",
           "--whole-body-units", "9"), expect="--whole-body-units"),
+    Case("baselines-units-huge", "baselines: --units 10^9", ("baselines", "--units", HUGE,
+         "--trials", "5", "--cache-dir", CACHE, "--out", "b"),
+         expect="argument --units: expected at most"),
+    Case("baselines-trials-huge", "baselines: --trials 10^9", ("baselines", "--units", "2",
+         "--trials", HUGE, "--cache-dir", CACHE, "--out", "b"),
+         expect="argument --trials: expected at most"),
+    Case("baselines-whole-body-trials-huge", "baselines: --whole-body-trials 10^9",
+         ("baselines", "--units", "2", "--trials", "5", "--whole-body-trials", HUGE,
+          "--cache-dir", CACHE, "--out", "b"), expect="argument --whole-body-trials"),
     # -- run directories -----------------------------------------------------------------
     Case("out-unwritable", "--out cannot be created (cold cache: refused before the fill)",
          (*_train()[:4], f"{UNWRITABLE}/run", "--cache-dir", CACHE),
@@ -359,6 +431,12 @@ CASES: tuple[Case, ...] = (
     Case("evaluate-gif-unwritable", "evaluate, --gif cannot be created",
          ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--gif", f"{UNWRITABLE}/g.gif"),
          needs_run=True, expect="cannot write"),
+    Case("evaluate-units-huge", "evaluate: --units 10^9 (transfer to a billion-joint body)",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--units", HUGE), needs_run=True,
+         expect="argument --units: expected at most"),
+    Case("evaluate-episodes-huge", "evaluate: --stochastic --episodes 10^9",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--stochastic", "--episodes", HUGE),
+         needs_run=True, expect="argument --episodes: expected at most"),
     Case("evaluate-not-a-run", "evaluate, not a run directory",
          ("evaluate", "--run", "nothing", "--cache-dir", CACHE), expect="not a run directory"),
 )  # fmt: skip

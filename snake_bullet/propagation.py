@@ -31,6 +31,10 @@ from snake_bullet.errors import ConfigError, expected
 #: has 797,125 states and N = 19 1,542,841 (:func:`count_reachable`); a state costs
 #: about half a kilobyte.
 MAX_STATES = 1_000_000
+#: Most control steps (0.5 s each) of one trial or rollout: ``task.max_steps``, the env's
+#: ``max_episode_steps`` and a rollout's action string.  250 times the paper task's cap
+#: of 400; a 100,000-step trial is under a second compiled, minutes of full physics.
+MAX_STEPS = 100_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -243,6 +247,8 @@ def parse_action_string(text: str, actions: Sequence[int] = (-5, 5)) -> list[int
     """Map a ``+``/``-`` string to action indices (``-`` is index 0, ``+`` index 1)."""
     if len(actions) != 2:
         raise ConfigError(expected("action set for +/- strings", "exactly two actions", actions))
+    if len(text) > MAX_STEPS:
+        raise ConfigError(expected("action string", f"at most {MAX_STEPS:,} actions", len(text)))
     bad = sorted({ch for ch in text if ch not in "+-"})
     if bad:
         raise ConfigError(expected("action string", "only '+' and '-' characters", "".join(bad)))

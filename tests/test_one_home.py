@@ -31,6 +31,11 @@ HOMES = {
     "bin_indices": "training/learner/encoding.py",
     "angle_region_edges": "training/learner/encoding.py",
     "HistoryCodec": "training/learner/encoding.py",
+    # The size bounds (docs/reliability.md): one maximum per concept.
+    "MAX_UNITS": "snake_bullet/robot/generator.py",
+    "MAX_STEPS": "snake_bullet/propagation.py",
+    "MAX_TRIALS": "training/learner/config.py",
+    "MAX_FRAME_SIDE": "snake_bullet/render/frames.py",
 }
 
 
@@ -58,7 +63,8 @@ def _definitions() -> dict[str, list[str]]:
 def test_each_concept_is_defined_once_in_its_home(name: str) -> None:
     """Mutation tried: ``Pose = tuple[float, float, float]`` back in ``snake_bullet/sim/world.py``
     (its old second home) fails ``Pose``; ``BACKENDS`` redefined in ``training/learner/config.py``
-    fails ``BACKENDS``."""
+    fails ``BACKENDS``; ``MAX_UNITS = 1000`` back in ``training/study/spaces.py`` (its old
+    second home) fails ``MAX_UNITS``."""
     assert _definitions()[name] == [HOMES[name]]
 
 

@@ -12,12 +12,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import math
 import os
 import shutil
+import signal
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +46,7 @@ from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.storage import read_checked_arrays
 from training import run as run_module
 from training.cli import main
+from training.envs.reach import ReachEnv
 from training.learner.config import (
     EncodingConfig,
     LearningConfig,
@@ -53,7 +57,15 @@ from training.learner.config import (
 )
 from training.learner.qtable import QTable
 from training.learner.trainer import Trainer
-from training.run import CHECKPOINT_KIND, CHECKPOINT_VERSION, Interrupted, Run, train
+from training.run import (
+    CHECKPOINT_KIND,
+    CHECKPOINT_VERSION,
+    Interrupted,
+    Run,
+    check_train_feasible,
+    train,
+)
+from training.study.markov import markov_check
 
 
 def _load_table() -> Any:
@@ -74,6 +86,29 @@ RUN, CACHE = BAD.RUN, BAD.CACHE
 def prepared(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A finished tiny run (``run/``) and its filled primitive cache (``cache/``)."""
     return BAD.prepare_run(tmp_path_factory.mktemp("prepared"))
+
+
+class _Hung(BaseException):
+    """Raised by the alarm of :func:`_alarm` (a BaseException: no handler may swallow it)."""
+
+
+#: A refusal must come within ROW_LIMIT_S in-process; a call still running after
+#: ROW_ALARM_S is stopped and fails, so an unbounded size is a failure and not a hang.
+ROW_LIMIT_S, ROW_ALARM_S = 5.0, 30.0
+
+
+@contextlib.contextmanager
+def _alarm(what: str, seconds: float = ROW_ALARM_S) -> Iterator[None]:
+    def hung(signum: int, frame: Any) -> None:
+        raise _Hung(f"{what} still running after {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 def _copy_run(prepared: Path, tmp_path: Path) -> tuple[Path, Path]:
@@ -97,14 +132,33 @@ def _toml_data(**edits: Any) -> dict[str, Any]:
 def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(
     case, tmp_path: Path, prepared: Path, capsys: pytest.CaptureFixture[str], monkeypatch
 ):
+    """Each row: exit 2, one line naming ``case.expect``, nothing written, within
+    ``ROW_LIMIT_S`` (an alarm stops a row that would run on).
+
+    The size rows (``HUGE`` = 10^9, and ``full-units-1000``) each guard their bound.
+    Mutation: ``unit_count`` returning ``positive_int(text)`` (training/cli/_types.py)
+    fails every ``--units`` 10^9 row (the config's bound answers instead, naming
+    ``robot.units``); ``trial_count`` likewise fails ``--trials``, ``--checkpoint-every``,
+    ``--episodes``, ``--aliasing-episodes`` and ``--whole-body-trials``; ``shard_size`` and
+    ``seed_count`` fail their rows; sweep ``--jobs`` back to ``positive_int`` fails
+    ``sweep-jobs-huge`` and ``sweep-jobs-huge-ray`` (a local Ray of 10^9 CPUs, stopped by
+    the alarm); dropping the ``enc.past > _MAX_PAST`` short cut in
+    ``TrainConfig._check_state_index`` fails ``past-huge`` and its config and sweep rows
+    (a billion-bit power each, past ``ROW_LIMIT_S``); dropping the ``max(units) >
+    MAX_UNITS`` check of ``plan_cells`` fails ``sweep-units-huge``.
+    """
     BAD.set_up(case, tmp_path, prepared if case.needs_run else None)
     before = BAD.snapshot(tmp_path)
     monkeypatch.chdir(tmp_path)
+    start = time.perf_counter()
     try:
-        code = main(list(case.argv))
+        with _alarm(f"row {case.name!r}"):
+            code = main(list(case.argv))
     except SystemExit as exc:  # argparse usage errors
         code = exc.code
+    wall = time.perf_counter() - start
     out, err = capsys.readouterr()
+    assert wall < ROW_LIMIT_S, f"{case.name}: {wall:.1f} s"
     assert code == 2, err
     assert out == ""
     assert "Traceback" not in err
@@ -224,6 +278,30 @@ API: list[tuple[str, Callable[[Path], Any], type[SnakeBulletError], tuple[str, .
      ("task.goal", "a list", "got 5")),
     ("actions", lambda t: parse_action_string("+x-"), ConfigError,
      ("action string", "'+' and '-'", "got 'x'")),
+    ("actions-long", lambda t: parse_action_string("+-" * 50_001), ConfigError,
+     ("action string", "at most 100,000 actions", "got 100002")),
+    ("units-huge", lambda t: RobotConfig(units=10**9), ConfigError,
+     ("robot.units", "at most 1000", "got 1000000000")),
+    ("urdf-units-huge", lambda t: urdf_text(UnitSpec(), 10**9), ConfigError,
+     ("units", "at most 1000")),
+    ("past-huge", lambda t: TrainConfig(encoding=EncodingConfig(past=10**9)), ConfigError,
+     ("encoding.past", "at most 52 here", "must fit int64", "got 1000000000")),
+    ("trials-huge", lambda t: LearningConfig(trials=10**9), ConfigError,
+     ("learning.trials", "at most 1,000,000", "got 1000000000")),
+    ("checkpoint-huge", lambda t: LearningConfig(checkpoint_every=10**9), ConfigError,
+     ("learning.checkpoint_every", "at most 1,000,000")),
+    ("max-steps-huge", lambda t: TaskConfig(max_steps=10**9), ConfigError,
+     ("task.max_steps", "at most 100,000", "got 1000000000")),
+    ("markov-past-100", lambda t: markov_check(3, 100), ConfigError,
+     ("max(P, N - 1) <= 64", "got 100")),
+    ("env-units-huge", lambda t: ReachEnv(units=10**9), ConfigError,
+     ("robot.units", "at most 1000")),
+    ("env-steps-huge", lambda t: ReachEnv(units=2, max_episode_steps=10**9), ConfigError,
+     ("max_episode_steps", "at most 100,000")),
+    ("env-width-huge", lambda t: ReachEnv(units=2, width=10**9), ConfigError,
+     ("render width", "at most 4096 pixels", "got 1000000000")),
+    ("env-height-huge", lambda t: ReachEnv(units=2, height=10**9), ConfigError,
+     ("render height", "at most 4096 pixels")),
     ("actions-plan", lambda t: plan_targets(3, "+−"), ConfigError,
      ("action string", "got '−'")),
     ("unit-missing", lambda t: UnitSpec.from_urdf(t / "none.urdf"), URDFError,
@@ -244,13 +322,48 @@ API: list[tuple[str, Callable[[Path], Any], type[SnakeBulletError], tuple[str, .
 def test_api_raises_the_package_error_naming_expected_and_actual(
     call, error, fragments, tmp_path: Path
 ):
-    with pytest.raises(error) as info:
+    """The size rows (``*-huge``, ``actions-long``, ``markov-past-100``) each guard a bound.
+
+    Mutation: removing ``units > MAX_UNITS`` from ``validate_units``
+    (snake_bullet/robot/generator.py) fails ``units-huge``, ``urdf-units-huge`` and
+    ``env-units-huge``; the maxima of ``learning.trials``, ``learning.checkpoint_every``
+    and ``task.max_steps`` (``_int(..., MAX_*)`` in training/learner/config.py) fail
+    their rows; the length check of ``parse_action_string`` fails ``actions-long``; the
+    test of ``check_memory`` (training/study/markov.py) fails ``markov-past-100``; the
+    env's ``MAX_STEPS`` and ``check_frame_size`` calls, or the ``MAX_FRAME_SIDE`` test of
+    ``check_frame_size``, fail ``env-steps-huge``, ``env-width-huge`` and
+    ``env-height-huge``.
+    """
+    with pytest.raises(error) as info, _alarm("the call"):
         call(tmp_path)
     message = str(info.value)
     assert isinstance(info.value, SnakeBulletError)
     assert "expected" in message or "did you mean" in message or "not" in message, message
     for fragment in fragments:
         assert fragment in message, message
+
+
+def test_a_full_backend_body_the_physics_cannot_step_is_refused_before_its_urdf(
+    tmp_path: Path, monkeypatch
+):
+    """``train --backend full --units 1000``: 19,840 solver iterations per substep, over
+    the 1,000 that bound a step, refused by the feasibility check before any URDF is
+    generated (about 3.5 s at N = 1000) or anything is written.
+
+    Mutation: dropping the full-backend ``iterations_for`` from ``check_train_feasible``
+    (training/run.py) fails this (the world builds the URDF before it refuses).
+    """
+
+    def no_urdf(*args: Any, **kwargs: Any) -> str:
+        raise AssertionError("generated the URDF before refusing")
+
+    monkeypatch.setattr("snake_bullet.sim.world.urdf_text", no_urdf)
+    config = _tiny(**{"robot.units": 1000, "backend": "full"})
+    with pytest.raises(ConfigError, match="1000 units needs 19840 solver iterations"):
+        check_train_feasible(config)
+    with pytest.raises(ConfigError, match="solver iterations"):
+        train(config, tmp_path / "run", cache_dir=str(tmp_path / "cache"), jobs=1)
+    assert sorted(tmp_path.iterdir()) == []
 
 
 def test_api_train_refuses_run_directories_and_changes_nothing(prepared: Path, tmp_path: Path):

@@ -376,7 +376,10 @@ def prefill_cache(trainer: Trainer, jobs: int | None = None) -> int:
 
 
 def check_train_feasible(config: TrainConfig, jobs: int | None = None) -> None:
-    """Refuse, before any work, a cached-backend run whose graph is too large to fill."""
+    """Refuse, before any work, a cached-backend run whose graph is too large to fill, or a
+    full-backend body too long for the physics (its solver iterations, before its URDF)."""
+    if config.backend == "full":
+        config.physics.iterations_for(config.robot.units)
     if config.backend == "cached":
         check_feasible(
             config.task.shape(config.robot.units),

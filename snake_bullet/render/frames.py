@@ -49,10 +49,23 @@ from snake_bullet.storage import atomic_write_bytes
 DEFAULT_SIZE = (240, 180)
 #: Frames a GIF or a rendered rollout keeps at most (evenly subsampled, ends kept).
 MAX_FRAMES = 120
+#: Largest frame side (pixels): a 4096 x 4096 RGBA frame is 64 MiB; ``width=10**9``
+#: would ask TinyRenderer for exabytes.
+MAX_FRAME_SIDE = 4096
+
 GOAL_RGBA = (0.2, 0.75, 0.3, 1.0)
 TRAIL_RGBA = (0.95, 0.75, 0.2, 1.0)
 GROUND_RGBA = (0.93, 0.93, 0.9, 1.0)
 GRID_RGBA = (0.7, 0.7, 0.66, 1.0)
+
+
+def check_frame_size(width: object, height: object) -> None:
+    """Refuse a frame side that is not an integer in 8..:data:`MAX_FRAME_SIDE` pixels."""
+    for name, value in (("width", width), ("height", height)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 8:
+            raise ConfigError(expected(f"render {name}", "an integer >= 8 pixels", value))
+        if value > MAX_FRAME_SIDE:
+            raise ConfigError(expected(f"render {name}", f"at most {MAX_FRAME_SIDE} pixels", value))
 
 
 # -- planar kinematics ----------------------------------------------------------------
@@ -101,9 +114,7 @@ class SceneRenderer(ClientOwner):
         from snake_bullet.robot.generator import urdf_text, validate_units
         from snake_bullet.sim.client import connect_direct, pybullet
 
-        for name, value in (("width", width), ("height", height)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 8:
-                raise ConfigError(expected(f"render {name}", "an integer >= 8 pixels", value))
+        check_frame_size(width, height)
         self.units = validate_units(units)
         self.spec, self.width, self.height = spec, width, height
         self.goal, self.goal_radius = goal, goal_radius

@@ -53,12 +53,22 @@ _NUMERIC_ATTRS = frozenset(
 _ALONG_X = (math.pi / 2, 0.0, math.pi / 2)
 
 
+#: Most units a snake may have: every command, config and the env refuse more before any
+#: work.  A 1000-unit URDF takes about 3.5 s to generate; the physics steps at most 58 at
+#: the default solver rule (``PhysicsConfig.iterations_for``), the cache fills at most
+#: N = 17 (``snake_bullet.cache.cost.MAX_PAIRS``); ``--units 1000000000`` used to build a
+#: billion-joint tuple (or URDF) for minutes before anything said no.
+MAX_UNITS = 1000
+
+
 def validate_units(units: object) -> int:
-    """Return ``units`` as an int ≥ 1, or raise :class:`ConfigError` saying why."""
+    """Return ``units`` as an int in 1..:data:`MAX_UNITS`, or raise :class:`ConfigError`."""
     if isinstance(units, bool) or not isinstance(units, int | np.integer):
         raise ConfigError(expected("units", "an integer >= 1", units))
     if units < 1:
         raise ConfigError(expected("units", "an integer >= 1", units))
+    if units > MAX_UNITS:
+        raise ConfigError(expected("units", f"at most {MAX_UNITS}", units))
     return int(units)
 
 

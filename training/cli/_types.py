@@ -26,6 +26,41 @@ def positive_int(text: str) -> int:
     return value
 
 
+def _at_most(text: str, maximum: int, why: str) -> int:
+    value = positive_int(text)
+    if value > maximum:
+        raise argparse.ArgumentTypeError(f"expected at most {maximum:,} ({why}), got {text!r}")
+    return value
+
+
+def unit_count(text: str) -> int:
+    """``--units``: 1 .. ``snake_bullet.robot.generator.MAX_UNITS``."""
+    from snake_bullet.robot.generator import MAX_UNITS
+
+    return _at_most(text, MAX_UNITS, "units a snake may have")
+
+
+def trial_count(text: str) -> int:
+    """A count of trials or episodes: 1 .. ``training.learner.config.MAX_TRIALS``."""
+    from training.learner.config import MAX_TRIALS
+
+    return _at_most(text, MAX_TRIALS, "trials of one run")
+
+
+def shard_size(text: str) -> int:
+    """``--shard-size``: 1 .. ``snake_bullet.cache.cost.MAX_PAIRS`` (no fill has more)."""
+    from snake_bullet.cache.cost import MAX_PAIRS
+
+    return _at_most(text, MAX_PAIRS, "pairs a fill may have")
+
+
+def seed_count(text: str) -> int:
+    """``sweep --seeds``: 1 .. ``training.study.sweep_cost.MAX_CELLS`` (each seed is a cell)."""
+    from training.study.sweep_cost import MAX_CELLS
+
+    return _at_most(text, MAX_CELLS, "cells a sweep plans")
+
+
 def nonnegative_int(text: str) -> int:
     value = int(_number(text, int))
     if value < 0:

@@ -12,7 +12,8 @@ from typing import Any
 from training.cli._types import (
     int_range,
     nonnegative_int,
-    positive_int,
+    trial_count,
+    unit_count,
     worker_count,
     writable_directory,
 )
@@ -29,9 +30,9 @@ def add_parser(subparsers: Any) -> None:
             "OUT/baselines.md, OUT/baselines.csv and OUT/baselines.json."
         ),
     )
-    parser.add_argument("--units", type=positive_int, default=9, help="N (default 9)")
+    parser.add_argument("--units", type=unit_count, default=9, help="N (default 9)")
     parser.add_argument(
-        "--trials", type=positive_int, default=10000, help="trials at N (default 10000)"
+        "--trials", type=trial_count, default=10000, help="trials at N (default 10000)"
     )
     parser.add_argument(
         "--whole-body-units",
@@ -41,7 +42,7 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--whole-body-trials",
-        type=positive_int,
+        type=trial_count,
         default=300,
         help="trials per small-N run (default 300)",
     )

@@ -6,7 +6,13 @@ import argparse
 import os
 from typing import Any
 
-from training.cli._types import directory, positive_int, worker_count, writable_directory
+from training.cli._types import (
+    directory,
+    shard_size,
+    unit_count,
+    worker_count,
+    writable_directory,
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -16,7 +22,7 @@ def add_parser(sub: Any) -> None:
     info = verbs.add_parser("info", help="show the cache file for a configuration")
     for q, kind in ((fill, writable_directory), (info, directory)):  # fill writes there
         q.add_argument("--config", help="TOML config (default: the paper's values)")
-        q.add_argument("--units", type=positive_int, help="number of units N")
+        q.add_argument("--units", type=unit_count, help="number of units N")
         q.add_argument("--cache-dir", type=kind, help="cache directory")
     fill.add_argument(
         "--jobs",
@@ -32,7 +38,7 @@ def add_parser(sub: Any) -> None:
     )
     fill.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
     fill.add_argument(
-        "--shard-size", type=positive_int, default=256, help="pairs per Ray task (default 256)"
+        "--shard-size", type=shard_size, default=256, help="pairs per Ray task (default 256)"
     )
     fill.set_defaults(func=_fill)
     info.set_defaults(func=_info)

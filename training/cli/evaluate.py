@@ -11,7 +11,8 @@ from snake_bullet.errors import ConfigError
 from training.cli._types import (
     nonnegative_int,
     positive_float,
-    positive_int,
+    trial_count,
+    unit_count,
     writable_directory,
     writable_file,
 )
@@ -37,12 +38,12 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="greedy (argmax-Q) rollout; always done, accepted for clarity",
     )
-    p.add_argument("--units", type=positive_int, help="roll out on a body of M units (transfer)")
+    p.add_argument("--units", type=unit_count, help="roll out on a body of M units (transfer)")
     p.add_argument(
         "--stochastic", action="store_true", help="also --episodes Boltzmann (eq. 12) trials"
     )
     p.add_argument(
-        "--episodes", type=positive_int, default=100, help="stochastic trials (default 100)"
+        "--episodes", type=trial_count, default=100, help="stochastic trials (default 100)"
     )
     p.add_argument("--temperature", type=positive_float, help="Boltzmann T (default: the run's)")
     p.add_argument("--seed", type=nonnegative_int, default=0, help="stochastic trials' seed")

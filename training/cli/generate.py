@@ -8,7 +8,7 @@ from typing import Any
 
 from snake_bullet.errors import ConfigError
 from snake_bullet.robot.generator import load_spec, urdf_text, write_urdf
-from training.cli._types import positive_float, positive_int, writable_file
+from training.cli._types import positive_float, unit_count, writable_file
 
 
 def add_parser(subparsers: Any) -> None:
@@ -17,7 +17,7 @@ def add_parser(subparsers: Any) -> None:
         help="write the URDF of an N-unit snake",
         description="Generate the URDF of a head link plus N units (byte-stable text).",
     )
-    parser.add_argument("--units", type=positive_int, required=True, help="number of units N")
+    parser.add_argument("--units", type=unit_count, required=True, help="number of units N")
     parser.add_argument(
         "--out", type=writable_file, help="output file (written atomically); stdout when omitted"
     )

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from training.cli._types import nonnegative_int, positive_int
+from training.cli._types import nonnegative_int, positive_int, unit_count
 from training.study.markov import DEFAULT_SAMPLES, MAX_EXHAUSTIVE_STARTS, markov_check
 
 
@@ -22,7 +22,7 @@ def add_parser(subparsers: Any) -> None:
             "produces. Zero means the observation is Markov for the kinematics."
         ),
     )
-    parser.add_argument("--units", type=positive_int, required=True, help="number of joints N")
+    parser.add_argument("--units", type=unit_count, required=True, help="number of joints N")
     parser.add_argument(
         "--past", type=nonnegative_int, required=True, help="past actions P in the observation"
     )

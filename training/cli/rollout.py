@@ -15,7 +15,7 @@ from snake_bullet.sim.config import FRICTION_MODELS, PhysicsConfig
 from training.cli._types import (
     finite_float,
     positive_float,
-    positive_int,
+    unit_count,
     writable_directory,
     writable_file,
 )
@@ -31,7 +31,7 @@ def add_parser(subparsers: Any) -> None:
             "and report the head pose and measured joint angles after every step."
         ),
     )
-    parser.add_argument("--units", type=positive_int, required=True, help="number of units N")
+    parser.add_argument("--units", type=unit_count, required=True, help="number of units N")
     parser.add_argument(
         "--actions",
         required=True,

@@ -8,7 +8,13 @@ import sys
 import time
 from typing import Any
 
-from training.cli._types import int_range, max_local_jobs, positive_int, writable_directory
+from training.cli._types import (
+    int_range,
+    seed_count,
+    trial_count,
+    worker_count,
+    writable_directory,
+)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -45,17 +51,17 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--aliasing-episodes",
-        type=positive_int,
+        type=trial_count,
         default=None,
         help="Boltzmann episodes of each final table that measure the visited aliasing",
     )
     parser.add_argument(
-        "--seeds", type=positive_int, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
+        "--seeds", type=seed_count, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
     )
     parser.add_argument(
-        "--trials", type=positive_int, help="trials per cell (default: the config's)"
+        "--trials", type=trial_count, help="trials per cell (default: the config's)"
     )
-    parser.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    parser.add_argument("--jobs", type=worker_count, help="worker processes (default: all cores)")
     parser.add_argument(
         "--out",
         default="runs/sweep",
@@ -92,7 +98,6 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from snake_bullet.errors import ConfigError, expected
     from training.learner.config import load_config
     from training.report.sweep_results import summary_markdown
     from training.study.sweep import Sweep, import_ray
@@ -103,10 +108,6 @@ def _run(args: argparse.Namespace) -> int:
     elif args.address:
         print(
             "snake-bullet sweep: note: --address is only used with --executor ray", file=sys.stderr
-        )
-    if args.executor == "local" and args.jobs is not None and args.jobs > max_local_jobs():
-        raise ConfigError(
-            expected("--jobs with --executor local", f"at most {max_local_jobs()}", args.jobs)
         )
     config = load_config(args.config)
     trials = args.trials if args.trials is not None else config.learning.trials

@@ -7,12 +7,18 @@ import sys
 from typing import Any
 
 from snake_bullet.backends import BACKENDS
-from training.cli._types import nonnegative_int, positive_int, worker_count, writable_directory
+from training.cli._types import (
+    nonnegative_int,
+    trial_count,
+    unit_count,
+    worker_count,
+    writable_directory,
+)
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="TOML config (default: the paper's values)")
-    p.add_argument("--units", type=positive_int, help="number of units N")
+    p.add_argument("--units", type=unit_count, help="number of units N")
     p.add_argument("--past", type=nonnegative_int, help="action memory p")
     p.add_argument("--backend", choices=BACKENDS, help="simulation backend")
     p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
@@ -53,7 +59,7 @@ def add_parser(sub: Any) -> None:
         "directory with history, Q-table, figures and checkpoints.",
     )
     add_common_config(p)
-    p.add_argument("--trials", type=positive_int, help="number of trials")
+    p.add_argument("--trials", type=trial_count, help="number of trials")
     p.add_argument("--seed", type=nonnegative_int, help="RNG seed")
     p.add_argument(
         "--out",
@@ -61,7 +67,7 @@ def add_parser(sub: Any) -> None:
         help="run directory (default runs/N<units>-p<past>-s<seed>)",
     )
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
-    p.add_argument("--checkpoint-every", type=positive_int, help="trials between checkpoints")
+    p.add_argument("--checkpoint-every", type=trial_count, help="trials between checkpoints")
     p.add_argument(
         "--jobs",
         type=worker_count,

@@ -17,6 +17,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.render.cameras import CAMERAS
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index
@@ -142,6 +143,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             raise ConfigError(
                 expected("max_episode_steps", "None or an integer >= 1", max_episode_steps)
             )
+        if max_episode_steps is not None and max_episode_steps > MAX_STEPS:
+            raise ConfigError(
+                expected("max_episode_steps", f"at most {MAX_STEPS:,}", max_episode_steps)
+            )
+        from snake_bullet.render.frames import check_frame_size
+
+        check_frame_size(width, height)  # now, not at the first render()
         overrides: dict[str, Any] = {}
         for key, value in (
             ("robot.units", units),
@@ -168,8 +176,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         backend_impl = backend_for(cfg, self.graph, cache_dir)
         try:
             # The task never times out by itself: truncation is the wrapper's, or ours.
-            uncapped = cfg.fixed_task().replace(**{"task.max_steps": _NO_CAP})
-            self.task = ReachTask(uncapped, backend_impl, self.graph, self.encoder)
+            self.task = ReachTask(
+                cfg.fixed_task(), backend_impl, self.graph, self.encoder, max_steps=_NO_CAP
+            )
         except BaseException:
             backend_impl.close()
             raise

@@ -28,6 +28,7 @@ import tomli_w
 from snake_bullet.backends import BACKENDS
 from snake_bullet.configio import from_mapping, load_toml, to_mapping, with_overrides
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
@@ -35,6 +36,12 @@ from snake_bullet.sim.config import PhysicsConfig
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 #: How the goal and the step cap follow the body length (``task.goal_scaling``).
 GOAL_SCALINGS = ("fixed", "body")
+#: Most trials of one run, and of any count of trials or episodes (``--trials``,
+#: ``--checkpoint-every``, ``--episodes``, ``--aliasing-episodes``,
+#: ``--whole-body-trials``): 50 times the paper's 20,000.  The history keeps a row per
+#: trial (about 50 MB here); ``--trials 1000000000`` used to start a run of weeks whose
+#: history could not fit in memory.
+MAX_TRIALS = 1_000_000
 
 
 def _finite(name: str, value: object) -> float:
@@ -48,9 +55,11 @@ def _sequence(name: str, value: object) -> None:
         raise ConfigError(expected(name, "a list", value))
 
 
-def _int(name: str, value: object, minimum: int) -> int:
+def _int(name: str, value: object, minimum: int, maximum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ConfigError(expected(name, f"an integer >= {minimum}", value))
+    if maximum is not None and value > maximum:
+        raise ConfigError(expected(name, f"at most {maximum:,}", value))
     return value
 
 
@@ -74,8 +83,8 @@ class RobotConfig:
     def __post_init__(self) -> None:
         try:
             validate_units(self.units)
-        except ConfigError:
-            raise ConfigError(expected("robot.units", "an integer >= 1", self.units)) from None
+        except ConfigError as exc:  # "units: expected ..." -> "robot.units: expected ..."
+            raise ConfigError(f"robot.{exc}") from None
         _ = self.spec  # read and check the unit now: a bad file fails at load, not mid-run
 
     @cached_property
@@ -179,7 +188,7 @@ class TaskConfig:
             raise ConfigError(expected("task.direction_limit_deg", "in (0, 180]", limit))
         for name in ("reward_goal", "penalty_direction", "penalty_joint"):
             _finite(f"task.{name}", getattr(self, name))
-        _int("task.max_steps", self.max_steps, 1)
+        _int("task.max_steps", self.max_steps, 1, MAX_STEPS)
 
     @property
     def start_pose(self) -> tuple[float, float, float]:
@@ -278,9 +287,9 @@ class LearningConfig:
     checkpoint_every: int = 500
 
     def __post_init__(self) -> None:
-        _int("learning.trials", self.trials, 1)
+        _int("learning.trials", self.trials, 1, MAX_TRIALS)
         _int("learning.seed", self.seed, 0)
-        _int("learning.checkpoint_every", self.checkpoint_every, 1)
+        _int("learning.checkpoint_every", self.checkpoint_every, 1, MAX_TRIALS)
         if not 0 < _finite("learning.alpha", self.alpha) <= 1:
             raise ConfigError(expected("learning.alpha", "in (0, 1]", self.alpha))
         if not 0 <= _finite("learning.gamma", self.gamma) < 1:
@@ -289,6 +298,16 @@ class LearningConfig:
             raise ConfigError(expected("learning.temperature", "> 0", self.temperature))
         if _finite("learning.qtable_budget_mb", self.qtable_budget_mb) <= 0:
             raise ConfigError(expected("learning.qtable_budget_mb", "> 0", self.qtable_budget_mb))
+
+
+def _approx(n: int) -> str:
+    """``n`` to three digits, also past the float range."""
+    return f"{n:.3g}" if n < 1e300 else f"about 1e{math.log10(n):.0f}"
+
+
+#: No ``encoding.past`` beyond this fits an int64 Q-table index (2 actions: 2^(p+1) - 1
+#: histories alone); :meth:`TrainConfig._check_state_index` gives the exact bound.
+_MAX_PAST = 62
 
 
 @dataclass(frozen=True)
@@ -333,13 +352,16 @@ class TrainConfig:
             bins = enc.distance_regions * enc.direction_regions * enc.angle_regions
             return bins * histories * actions
 
-        if entries(enc.past) > 2**63:
-            largest = max(p for p in range(enc.past) if entries(p) <= 2**63)
+        # Two or more actions double the histories per p, so past 62 never fits: the search
+        # stops there, and the count is not computed past 1000 (``past = 10**9`` is a
+        # power of a billion digits, minutes to compute).
+        if enc.past > _MAX_PAST or entries(enc.past) > 2**63:
+            largest = max(p for p in range(min(enc.past, _MAX_PAST + 1)) if entries(p) <= 2**63)
+            size = _approx(entries(enc.past)) if enc.past <= 1000 else "over 2^1000"
             raise ConfigError(
                 expected(
                     "encoding.past",
-                    f"at most {largest} here (the Q-table index must fit int64: "
-                    f"{entries(enc.past):.3g} entries)",
+                    f"at most {largest} here (the Q-table index must fit int64: {size} entries)",
                     enc.past,
                 )
             )

@@ -95,15 +95,16 @@ def joint_blocked(task: TaskConfig) -> StepResult:
     return StepResult(task.penalty_joint, PENALTY_JOINT, {**_NO_TERMS, "joint": task.penalty_joint})
 
 
-def judge(task: TaskConfig, pose: Pose, steps: int) -> StepResult:
-    """The outcome of a move that ended at ``pose`` on step ``steps`` of a trial."""
+def judge(task: TaskConfig, pose: Pose, steps: int, max_steps: int | None = None) -> StepResult:
+    """The outcome of a move that ended at ``pose`` on step ``steps`` of a trial, capped
+    at ``max_steps`` (default ``task.max_steps``)."""
     distance, direction = goal_observation(*pose, task.goal)
     if distance <= task.goal_radius:
         return StepResult(task.reward_goal, SUCCESS, {**_NO_TERMS, "goal": task.reward_goal})
     if abs(direction) > task.direction_limit_deg:
         terms = {**_NO_TERMS, "direction": task.penalty_direction}
         return StepResult(task.penalty_direction, PENALTY_DIRECTION, terms)
-    if steps >= task.max_steps:
+    if steps >= (task.max_steps if max_steps is None else max_steps):
         return StepResult(0.0, TIMEOUT, dict(_NO_TERMS))
     return StepResult(0.0, None, dict(_NO_TERMS))
 
@@ -112,10 +113,18 @@ class ReachTask:
     """One trial at a time: ``reset()``, then ``step(action)`` until an outcome."""
 
     def __init__(
-        self, config: TrainConfig, backend: Backend, graph: ShapeGraph, encoder: StateEncoder
+        self,
+        config: TrainConfig,
+        backend: Backend,
+        graph: ShapeGraph,
+        encoder: StateEncoder,
+        max_steps: int | None = None,
     ) -> None:
+        """``max_steps`` replaces ``task.max_steps`` as the step cap (the env passes
+        ``sys.maxsize``: its truncation is the TimeLimit wrapper's)."""
         self.config, self.backend, self.graph, self.encoder = config, backend, graph, encoder
         self.task = config.task
+        self.max_steps = max_steps
         self.reset()
 
     def reset(self) -> int:
@@ -149,4 +158,4 @@ class ReachTask:
         self.pose = compose(self.pose, self.backend.transition(self.node, action))
         self.node = succ
         self.history = self.encoder.history.push(*self.history, action)
-        return judge(self.task, self.pose, self.steps)
+        return judge(self.task, self.pose, self.steps, self.max_steps)

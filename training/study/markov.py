@@ -139,6 +139,7 @@ def enumerate_histories(
     """
     units = _check_int("units", units, 1)
     past = _check_int("past", past, 0)
+    check_memory(units, past)
     shape = (0,) * units if initial is None else tuple(initial)
     if len(shape) != units:
         raise ConfigError(expected("initial shape length", f"{units} angles", shape))
@@ -155,6 +156,11 @@ def enumerate_histories(
 #: Refuse checks estimated above this many (state, history) pairs: about 100 bytes
 #: each at the peak, so ~2 GB, and about a minute on one core.
 MAX_PAIRS = 20_000_000
+#: Most steps of memory, ``max(P, N - 1)``, the size estimate is asked about: a straight
+#: start then has about 2^64 pairs, far over :data:`MAX_PAIRS`, and the estimate (a
+#: product per lag for every trial length) still takes milliseconds; ``--past 10**9``
+#: used to allocate its lag masks for minutes.
+MAX_MEMORY = 64
 
 
 def _lag_masks(
@@ -212,8 +218,19 @@ def estimated_pairs(
     return min(total + float(window.sum()), cap)
 
 
+def check_memory(units: int, past: int) -> None:
+    """Refuse ``max(P, N - 1)`` over :data:`MAX_MEMORY` before any start is built."""
+    if max(past, units - 1) > MAX_MEMORY:
+        raise ConfigError(
+            f"markov check N={units} P={past}: expected max(P, N - 1) <= {MAX_MEMORY} (a "
+            f"straight start has about 2^{MAX_MEMORY} (state, history) pairs there, far more "
+            f"than the {MAX_PAIRS:,} it can hold), got {max(past, units - 1):,}"
+        )
+
+
 def check_size(units: int, past: int, starts: Sequence[Sequence[int]], initial: str) -> float:
     """Refuse, before any enumeration, a check estimated above :data:`MAX_PAIRS` pairs."""
+    check_memory(units, past)
     size = estimated_pairs(units, past, starts, cap=1e300)
     if size > MAX_PAIRS:
         raise ConfigError(
@@ -349,6 +366,7 @@ def markov_details(
     """:func:`markov_check` plus the counts behind it (angles-only aliasing, sizes)."""
     units = _check_int("units", units, 1)
     past = _check_int("past", past, 0)
+    check_memory(units, past)
     samples = _check_int("samples", samples, 1)
     angle_bin(0, angle_bin_deg, LIMIT_DEG)  # validates the width
     if samples > MAX_PAIRS:  # each start is a pair: refuse before drawing them

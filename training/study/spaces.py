@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from decimal import Decimal
 
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.robot.generator import MAX_UNITS
 
 #: Paper defaults: 6 distance × 10 direction head-position regions, 6 angle regions, ±5°.
 PAPER_POSITION_REGIONS = 6 * 10
@@ -22,10 +23,6 @@ PAPER_ACTIONS = 2
 Q_VALUE_BYTES = 8
 
 _UNITS = ("KiB", "MiB", "GiB", "TiB", "PiB", "EiB", "ZiB", "YiB")
-
-
-#: Largest N tabulated: S_os already has about 780 digits there.
-MAX_UNITS = 1000
 
 
 def _count(name: str, value: object) -> int:

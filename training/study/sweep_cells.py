@@ -19,6 +19,7 @@ from typing import Any
 
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.robot.generator import MAX_UNITS
 from snake_bullet.storage import atomic_write_bytes
 from training.learner.config import TrainConfig
 from training.learner.metrics import history_metrics, outcome_counts, success_curve
@@ -96,6 +97,8 @@ def plan_cells(
             raise ConfigError(expected(f"sweep {name}", "at least one value", values))
         if any(isinstance(v, bool) or not isinstance(v, int) or v < minimum for v in values):
             raise ConfigError(expected(f"sweep {name}", f"integers >= {minimum}", values))
+    if max(units) > MAX_UNITS:
+        raise ConfigError(expected("sweep units", f"at most {MAX_UNITS}", max(units)))
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ConfigError(expected("sweep trials", "an integer >= 1", trials))
     return sorted(
