@@ -36,6 +36,7 @@ HOMES = {
     "MAX_STEPS": "snake_bullet/propagation.py",
     "MAX_TRIALS": "training/learner/config.py",
     "MAX_FRAME_SIDE": "snake_bullet/render/frames.py",
+    "RAY_CONNECT_TIMEOUT_S": "snake_bullet/cache/fill_ray.py",
 }
 
 

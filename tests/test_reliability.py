@@ -18,6 +18,7 @@ import math
 import os
 import shutil
 import signal
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -80,6 +81,7 @@ def _load_table() -> Any:
 
 BAD = _load_table()
 RUN, CACHE = BAD.RUN, BAD.CACHE
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -595,3 +597,89 @@ def test_a_real_process_exits_2_with_one_line(name: str, tmp_path: Path):
     assert out == "" and err.count("\n") == 1 and "Traceback" not in err, err
     assert err.startswith(f"snake-bullet {case.argv[0]}: error: ") and case.expect in err, err
     assert BAD.snapshot(tmp_path) == before
+
+
+# -- an unreachable Ray cluster ------------------------------------------------------------
+#: Nothing listens on port 1 of the loopback interface (tests only ever use 127.0.0.1).
+RAY_DOWN = "127.0.0.1:1"
+RAY_COMMANDS = {
+    "cache-fill": ("cache", "fill", "--units", "5", "--cache-dir", CACHE),
+    "sweep": ("sweep", "--units", "2", "--past", "1", "--seeds", "1", "--trials", "5",
+              "--out", "sweep", "--cache-dir", CACHE),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(RAY_COMMANDS))
+def test_an_unreachable_ray_address_is_refused_first_within_its_timeout(name: str, tmp_path: Path):
+    """``--executor ray --address 127.0.0.1:1``, a real process: exit 2 within the stated
+    connect timeout, one line naming the address and the timeout, and nothing written (no
+    cache, no sweep directory, no sweep.json). ``ray.init`` used to retry such an address
+    without end, repeating its warnings, after the sweep had pre-filled and written its
+    sweep.json; the process is killed at timeout + 25 s, so a hang fails here.
+
+    Mutation: dropping ``check_ray_address`` from ``training/cli/cache.py`` and from
+    ``ray_fill`` fails ``cache-fill`` (the fill reaches ``ray.init`` and hangs); dropping it
+    from ``training/cli/sweep.py`` and ``Sweep.__init__`` fails ``sweep`` (sweep.json and the
+    pre-filled cache are written, then ``ray.init`` hangs).
+    """
+    pytest.importorskip("ray", reason="ray is optional: pip install 'snake-bullet[ray]'")
+    from snake_bullet.cache.fill_ray import RAY_CONNECT_TIMEOUT_S
+
+    argv = [*RAY_COMMANDS[name], "--executor", "ray", "--address", RAY_DOWN]
+    start = time.perf_counter()
+    result = subprocess.run(
+        [sys.executable, "-m", "training.cli", *argv],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=RAY_CONNECT_TIMEOUT_S + 25,
+    )
+    wall = time.perf_counter() - start
+    err = result.stderr
+    assert result.returncode == 2, err
+    assert result.stdout == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    assert RAY_DOWN in err and f"within {RAY_CONNECT_TIMEOUT_S:g} s" in err, err
+    assert wall < RAY_CONNECT_TIMEOUT_S + 5, f"{wall:.1f} s"
+    assert sorted(tmp_path.iterdir()) == []  # no cache, no sweep directory, no sweep.json
+
+
+def test_a_sweep_on_an_unreachable_ray_cluster_is_refused_before_its_directory(
+    tmp_path: Path,
+):
+    """The library refuses too: ``Sweep(..., executor="ray", address=...)`` raises before
+    it checks, claims or writes anything (no ray needed: the check is a TCP connect).
+
+    Mutation: dropping ``check_ray_address`` from ``Sweep.__init__``
+    (training/study/sweep.py) fails this.
+    """
+    from training.study.sweep import Sweep
+    from training.study.sweep_cells import plan_cells
+
+    cells = plan_cells([2], [1], [0], 5)
+    with pytest.raises(ConfigError, match=r"--address 127\.0\.0\.1:1: no Ray cluster answers"):
+        Sweep(tmp_path / "sweep", _tiny(), cells, executor="ray", address=RAY_DOWN)
+    assert sorted(tmp_path.iterdir()) == []
+
+
+def test_a_port_that_is_not_a_ray_cluster_is_refused_within_the_timeout():
+    """A listening socket that never speaks HTTP/2 passes a plain TCP connect; the check's
+    preface gets no SETTINGS frame back and refuses within the timeout.
+
+    Mutation: ``check_ray_address`` returning after the TCP connect (without reading the
+    reply) fails this.
+    """
+    import socket
+
+    from snake_bullet.cache.fill_ray import check_ray_address
+
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(1)
+        address = f"127.0.0.1:{server.getsockname()[1]}"
+        start = time.perf_counter()
+        with pytest.raises(ConfigError, match=rf"--address {address}: .* within 0.5 s"):
+            check_ray_address(address, timeout_s=0.5)
+        assert time.perf_counter() - start < 3.0
+    with pytest.raises(ConfigError, match="HOST:PORT"):
+        check_ray_address("127.0.0.1")

@@ -13,13 +13,15 @@ them).  Ray is optional; the cluster procedure is in ``docs/cluster_fill.md``.
 
 from __future__ import annotations
 
+import socket
+import time
 from collections.abc import Sequence
 from typing import Any
 
 from snake_bullet.cache.fill import Result, chunked, progress_bar, simulate_in
 from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.cache.primitive import Key, canonical_pairs
-from snake_bullet.errors import ConfigError
+from snake_bullet.errors import ConfigError, expected
 from snake_bullet.interrupts import sigterm_as_interrupt
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
@@ -35,6 +37,48 @@ def import_ray() -> Any:
             "or pip install 'ray>=2.9')"
         ) from None
     return ray
+
+
+#: Seconds a Ray ``--address`` has to answer before it is refused.
+RAY_CONNECT_TIMEOUT_S = 5.0
+#: What an HTTP/2 (gRPC) client sends first: the connection preface and an empty SETTINGS
+#: frame.  A Ray GCS, a gRPC server, answers with its own SETTINGS frame (type 4).
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def check_ray_address(address: str | None, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Refuse in one line a Ray address that does not answer as a gRPC server in ``timeout_s``.
+
+    ``ray.init(address=...)`` retries an unreachable (or non-Ray) address without end,
+    repeating its warnings, and Ctrl-C does not stop it; so the commands call this first,
+    before any other work: a TCP connect to ``HOST:PORT`` (``ray://HOST:PORT`` too), then
+    the HTTP/2 preface, which a GCS answers with a SETTINGS frame.  ``None`` (a local Ray)
+    and ``auto`` (which Ray itself refuses at once when no cluster runs) are left to Ray.
+    """
+    if not address or address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    host = host.strip("[]")  # an IPv6 literal
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(expected("--address", "'auto', HOST:PORT or ray://HOST:PORT", address))
+    deadline = time.monotonic() + timeout_s
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s) as conn:
+            conn.sendall(_HTTP2_PREFACE)
+            conn.settimeout(max(0.01, deadline - time.monotonic()))
+            reply = conn.recv(9)
+        if len(reply) < 4 or reply[3] != 4:  # not an HTTP/2 SETTINGS frame
+            reason = "it answers, but not as a Ray (gRPC) server"
+        else:
+            return
+    except TimeoutError:
+        reason = "no answer"
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+    raise ConfigError(
+        f"--address {address}: no Ray cluster answers there within {timeout_s:g} s ({reason}); "
+        "check the address, or start the cluster with 'ray start --head'"
+    )
 
 
 def simulate_shard(
@@ -64,6 +108,7 @@ def ray_fill(
     Connects to ``address`` (``auto`` or ``HOST:PORT``), or starts a local Ray with
     ``cpus`` CPUs; an already initialised Ray is used as it is.
     """
+    check_ray_address(address)
     ray = import_ray()
     todo = cache.missing(pairs)
     if not todo:

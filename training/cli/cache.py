@@ -67,8 +67,9 @@ def _fill(args: argparse.Namespace) -> int:
     from training.learner.task import make_graph
 
     if args.executor == "ray":
-        from snake_bullet.cache.fill_ray import import_ray
+        from snake_bullet.cache.fill_ray import check_ray_address, import_ray
 
+        check_ray_address(args.address)  # a cluster that is not there, before any work
         import_ray()  # the install hint before any work
     config, cache = _setup(args, args.jobs)
     try:

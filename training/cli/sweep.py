@@ -98,13 +98,15 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from snake_bullet.cache.fill_ray import check_ray_address
     from training.learner.config import load_config
     from training.report.sweep_results import summary_markdown
     from training.study.sweep import Sweep, import_ray
     from training.study.sweep_cells import ALIASING_EPISODES, plan_cells, study_pasts
 
     if args.executor == "ray":
-        import_ray()  # fail fast with the install hint, before any work
+        check_ray_address(args.address)  # a cluster that is not there, before any work
+        import_ray()  # fail fast with the install hint
     elif args.address:
         print(
             "snake-bullet sweep: note: --address is only used with --executor ray", file=sys.stderr

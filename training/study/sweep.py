@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from snake_bullet.cache.fill_ray import import_ray
+from snake_bullet.cache.fill_ray import check_ray_address, import_ray
 from snake_bullet.errors import ConfigError, RunDirError, expected
 from snake_bullet.storage import atomic_write_text, check_writable_dir
 from training.learner.config import TrainConfig, diff_configs
@@ -76,6 +76,8 @@ class Sweep:
     ) -> None:
         if executor not in EXECUTORS:
             raise ConfigError(expected("executor", f"one of {EXECUTORS}", executor))
+        if executor == "ray":
+            check_ray_address(address)  # before anything is written or pre-filled
         if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
             raise ConfigError(expected("jobs", "an integer >= 1", jobs))
         if not cells:
