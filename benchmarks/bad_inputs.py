@@ -12,7 +12,8 @@ markdown for ``docs/reliability.md``::
     python benchmarks/bad_inputs.py --subprocess > table.md   # real processes, ~90 s
 
 ``--signals`` runs only :func:`sigterm_during_fill`: a real ``cache fill`` sent
-SIGTERM part-way must exit 143 with at most one line and no leaked semaphores.
+SIGTERM once its first primitive is journaled (so part-way, whatever the machine's
+speed) must exit 143 with at most one line and no leaked semaphores.
 
 ``--subprocess`` runs every case as ``python -m training.cli ...``, so the
 stderr is exactly what a user sees (a C library printing to fd 2 would show).
@@ -520,6 +521,7 @@ def process_argv(argv: Sequence[str], folder: Path) -> tuple[int, str, str]:
         capture_output=True,
         text=True,
         timeout=120,
+        env=_process_env(),
     )
     return result.returncode, result.stdout, result.stderr
 
@@ -537,15 +539,38 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("`", "'")
 
 
-#: A fill long enough to be interrupted in the middle: N = 5 on two worker processes.
-SIGTERM_FILL = ("cache", "fill", "--units", "5", "--jobs", "2", "--cache-dir", CACHE)
+#: A fill long enough to be interrupted in the middle: N = 7 on two worker processes, 550
+#: primitives, about 30 s on a loaded 2-core machine; its first journaled primitive comes
+#: after about 3 s, so the signal lands with most of the fill still to do.
+SIGTERM_FILL = ("cache", "fill", "--units", "7", "--jobs", "2", "--cache-dir", CACHE)
 
 
-def sigterm_during_fill(folder: Path, delay_s: float = 5.0) -> tuple[bool, str]:
-    """SIGTERM a real ``cache fill`` ``delay_s`` after its start (workers running).
+def _process_env() -> dict[str, str]:
+    """The environment of a real process: this checkout first on the path (an installed
+    copy elsewhere, such as another worktree's editable install, must not answer)."""
+    paths = [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
 
-    Passes with exit code 143, at most one line on stderr, and neither a traceback nor
-    multiprocessing's leaked-semaphore warning.  Returns ``(ok, markdown row)``.
+
+def journaled_bytes(cache_dir: Path) -> int:
+    """Record bytes in the primitive cache's journal so far (0 before the first record)."""
+    for path in cache_dir.glob("*.journal"):
+        raw = path.read_bytes()
+        newline = raw.find(b"\n")  # the header line, then fixed-size records
+        if newline >= 0:
+            return len(raw) - newline - 1
+    return 0
+
+
+def sigterm_during_fill(folder: Path, limit_s: float = 120.0) -> tuple[bool, str]:
+    """SIGTERM a real ``cache fill`` as soon as its first primitive is journaled.
+
+    The signal is sent at a point the benchmark sees, not after a fixed delay (a quiet
+    machine finished the old N = 5 fill in 2.2-2.7 s, before its 5 s signal), and only
+    while the fill is still running; if it was not (it finished, or never journaled
+    within ``limit_s``), the row fails and says so.  Passes with exit code 143, at most
+    one line on stderr, and neither a traceback nor multiprocessing's leaked-semaphore
+    warning.  Returns ``(ok, markdown row)``.
     """
     proc = subprocess.Popen(
         [sys.executable, "-m", "training.cli", *SIGTERM_FILL],
@@ -553,22 +578,37 @@ def sigterm_during_fill(folder: Path, delay_s: float = 5.0) -> tuple[bool, str]:
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        env=_process_env(),
     )
-    time.sleep(delay_s)
-    proc.send_signal(signal.SIGTERM)
+    start, signalled = time.perf_counter(), None
+    while proc.poll() is None and time.perf_counter() - start < limit_s:
+        if journaled_bytes(folder / CACHE) > 0:
+            proc.send_signal(signal.SIGTERM)
+            signalled = time.perf_counter() - start
+            break
+        time.sleep(0.01)
+    if signalled is None and proc.poll() is None:
+        proc.kill()
     _, err = proc.communicate(timeout=120)
     lines = [line for line in err.splitlines() if line.strip()]
     ok = (
-        proc.returncode == 143
+        signalled is not None
+        and proc.returncode == 143
         and len(lines) <= 1
         and "Traceback" not in err
         and "leaked" not in err
     )
-    shown = lines[-1] if ok or not lines else f"{len(lines)} lines, the last: {lines[-1]}"
+    if signalled is None:
+        shown = f"not signalled: the fill ended or journaled nothing within {limit_s:g} s"
+    elif not lines:
+        shown = "(nothing)"
+    else:
+        shown = lines[-1] if len(lines) == 1 else f"{len(lines)} lines, the last: {lines[-1]}"
+    when = f"{signalled:.1f} s in" if signalled is not None else "never"
     command = " ".join(["snake-bullet", *SIGTERM_FILL])
     return ok, (
-        f"| SIGTERM {delay_s:g} s into the fill | `{command}` | {proc.returncode}"
-        f"{'' if ok else ' **FAIL**'} | `{_cell(shown.strip())}` |"
+        f"| SIGTERM at the first journaled primitive ({when}) | `{command}` | "
+        f"{proc.returncode}{'' if ok else ' **FAIL**'} | `{_cell(shown.strip())}` |"
     )
 
 
