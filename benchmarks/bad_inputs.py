@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import fnmatch
 import io
 import os
 import resource
@@ -162,6 +163,8 @@ NO_MKDIR = "/proc/snake-bullet"
 #: A size far past every bound (``10**9``): each of these once ran for minutes or
 #: without end (or built a billion-element tuple) before anything said no.
 HUGE = "1000000000"
+#: A Ray address where nothing listens (port 1 of the loopback interface).
+RAY_DOWN = "127.0.0.1:1"
 
 
 def _resume(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
@@ -333,6 +336,9 @@ CASES: tuple[Case, ...] = (
     _sweep("sweep-jobs-huge-ray", "sweep: --jobs 10^9 with --executor ray (a local Ray of a "
            "billion CPUs; the pre-fill's processes)", "4 per core", "--out", "sweep", "--jobs",
            HUGE, "--executor", "ray"),
+    _sweep("sweep-ray-down", "sweep: --executor ray --address 127.0.0.1:1 (it pre-filled and "
+           "wrote sweep.json, then ray.init hung)", f"--address {RAY_DOWN}: no Ray cluster",
+           "--out", "sweep", "--executor", "ray", "--address", RAY_DOWN),
     _sweep("sweep-units-huge", "sweep: --units 10^9", "sweep units: expected at most 1000",
            "--out", "sweep", "--units", HUGE),
     _sweep("sweep-past-huge", "sweep: --past 10^9", "must fit int64", "--out", "sweep",
@@ -366,6 +372,10 @@ CASES: tuple[Case, ...] = (
     Case("cache-fill-shard-huge", "cache fill: --shard-size 10^9", ("cache", "fill", "--units",
          "2", "--cache-dir", CACHE, "--shard-size", HUGE),
          expect="argument --shard-size: expected at most 1,000,000"),
+    Case("cache-fill-ray-down", "cache fill: --executor ray --address 127.0.0.1:1 (nothing "
+         "listens; ray.init retried it without end, and Ctrl-C did not stop it)", ("cache",
+         "fill", "--units", "5", "--cache-dir", CACHE, "--executor", "ray", "--address",
+         RAY_DOWN), expect=f"--address {RAY_DOWN}: no Ray cluster answers there within 5 s"),
     Case("cache-info-file", "cache info: --cache-dir is a file", ("cache", "info", "--units",
          "2", "--cache-dir", "afile"), {"afile": "x"}, expect="is a file"),
     Case("cache-info-native", "cache info: native friction has no cache", ("cache", "info",
@@ -622,6 +632,11 @@ def main_table(argv: list[str] | None = None) -> int:
         help="a case taking this many CPU seconds more than the reference fails (default 1)",
     )
     parser.add_argument(
+        "--rows",
+        help="only the cases whose name matches one of these comma-separated shell "
+        "patterns, e.g. '*-huge*,*ray*'",
+    )
+    parser.add_argument(
         "--signals",
         action="store_true",
         help="only SIGTERM a real cache fill part-way (exit 143, no leaked semaphores)",
@@ -635,7 +650,15 @@ def main_table(argv: list[str] | None = None) -> int:
     runner = run_process if args.subprocess else run_case
     failures = 0
     times: list[tuple[float, float, str]] = []
-    rows = ["| bad input | command | exit | message (stderr, one line) |", "|---|---|---|---|"]
+    rows = [
+        "| bad input | command | exit | message (stderr, one line) | CPU-s | wall s |",
+        "|---|---|---|---|---|---|",
+    ]
+    cases = [
+        c
+        for c in CASES
+        if not args.rows or any(fnmatch.fnmatch(c.name, p) for p in args.rows.split(","))
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         prepared = prepare_run(Path(tmp) / "prepared")
         # The reference workload, timed the same way: parsing `--help` (imports included
@@ -644,7 +667,7 @@ def main_table(argv: list[str] | None = None) -> int:
         cpu, wall = cpu_seconds(args.subprocess), time.perf_counter()
         (process_argv if args.subprocess else run_argv)(["--help"], Path(tmp) / "reference")
         reference = (cpu_seconds(args.subprocess) - cpu, time.perf_counter() - wall)
-        for case in CASES:
+        for case in cases:
             folder = Path(tmp) / case.name
             folder.mkdir()
             set_up(case, folder, prepared if case.needs_run else None)
@@ -668,14 +691,13 @@ def main_table(argv: list[str] | None = None) -> int:
             failures += not ok
             command = " ".join(["snake-bullet", *case.argv])
             rows.append(
-                f"| {case.what} | `{_cell(command)}` | {code}"
-                f"{'' if ok else f' **FAIL** ({times[-1][0]:.2f} CPU-s)'} "
-                f"| `{_cell(err.strip())}` |"
+                f"| {case.what} | `{_cell(command)}` | {code}{'' if ok else ' **FAIL**'} "
+                f"| `{_cell(err.strip())}` | {times[-1][0]:.2f} | {times[-1][1]:.2f} |"
             )
     print("\n".join(rows))
     slow_cpu, slow_wall, slow_name = max(times)
     print(
-        f"{len(CASES)} cases; slowest {slow_name!r}: {slow_cpu:.2f} CPU-s, {slow_wall:.2f} s "
+        f"{len(cases)} cases; slowest {slow_name!r}: {slow_cpu:.2f} CPU-s, {slow_wall:.2f} s "
         f"wall; median {statistics.median(t[0] for t in times):.2f} CPU-s; reference "
         f"'snake-bullet --help': {reference[0]:.2f} CPU-s, {reference[1]:.2f} s wall "
         f"({'real processes' if args.subprocess else 'in-process'})",

@@ -147,7 +147,9 @@ def test_cli_refuses_bad_input_in_one_line_and_writes_nothing(
     the alarm); dropping the ``enc.past > _MAX_PAST`` short cut in
     ``TrainConfig._check_state_index`` fails ``past-huge`` and its config and sweep rows
     (a billion-bit power each, past ``ROW_LIMIT_S``); dropping the ``max(units) >
-    MAX_UNITS`` check of ``plan_cells`` fails ``sweep-units-huge``.
+    MAX_UNITS`` check of ``plan_cells`` fails ``sweep-units-huge``; dropping
+    ``check_ray_address`` from ``training/cli/cache.py`` and ``ray_fill`` fails
+    ``cache-fill-ray-down`` (``ray.init`` retries 127.0.0.1:1 until the alarm).
     """
     BAD.set_up(case, tmp_path, prepared if case.needs_run else None)
     before = BAD.snapshot(tmp_path)

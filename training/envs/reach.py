@@ -101,13 +101,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     | ``goal`` | (−3, 3) | goal centre (m) |
     | ``friction`` | "coulomb" | ``"coulomb"`` or PyBullet's ``"native"`` (full backend only) |
     | ``backend`` | "cached" | ``"cached"`` primitive memo or ``"full"`` PyBullet |
-    | ``max_episode_steps`` | ``None`` | the env's own step cap; ``None`` leaves it to TimeLimit |
+    | ``max_episode_steps`` | ``None`` | the env's own step cap (<= 100,000), or TimeLimit's |
     | ``obs_mode`` | "paper" | ``"paper"`` or ``"continuous"`` |
     | ``render_mode`` | ``None`` | ``"rgb_array"``: TinyRenderer frames, no GUI or GPU |
     | ``config`` | ``TrainConfig()`` | every other parameter (unit, physics, bins, rewards) |
     | ``cache_dir`` | user cache | where the primitive memo lives |
     | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` |
-    | ``width``, ``height`` | 240, 180 | frame size in pixels |
+    | ``width``, ``height`` | 240, 180 | frame size in pixels (8 to 4096) |
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
