@@ -12,7 +12,8 @@ markdown for ``docs/reliability.md``::
     python benchmarks/bad_inputs.py --subprocess > table.md   # real processes, ~90 s
 
 ``--signals`` runs only :func:`sigterm_during_fill`: a real ``cache fill`` sent
-SIGTERM part-way must exit 143 with at most one line and no leaked semaphores.
+SIGTERM once its first primitive is journaled (so part-way, whatever the machine's
+speed) must exit 143 with at most one line and no leaked semaphores.
 
 ``--subprocess`` runs every case as ``python -m training.cli ...``, so the
 stderr is exactly what a user sees (a C library printing to fd 2 would show).
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import fnmatch
 import io
 import os
 import resource
@@ -158,6 +160,13 @@ UNWRITABLE = "n" * 256
 NO_MKDIR = "/proc/snake-bullet"
 
 
+#: A size far past every bound (``10**9``): each of these once ran for minutes or
+#: without end (or built a billion-element tuple) before anything said no.
+HUGE = "1000000000"
+#: A Ray address where nothing listens (port 1 of the loopback interface).
+RAY_DOWN = "127.0.0.1:1"
+
+
 def _resume(name: str, what: str, expect: str, *flags: str, **kwargs: Any) -> Case:
     argv = ("train", "--out", RUN, "--cache-dir", CACHE, "--resume", *flags)
     return Case(name, what, argv, needs_run=True, expect=expect, **kwargs)
@@ -176,6 +185,17 @@ CASES: tuple[Case, ...] = (
     _flags("seed-neg", "seed −1", "--seed", "--seed", "-1"),
     _flags("jobs-huge", "--jobs 1000000 (a million worker processes)", "4 per core",
            "--jobs", "1000000"),
+    _flags("units-huge", "--units 10^9 (a billion-joint body)",
+           "argument --units: expected at most 1,000", "--units", HUGE),
+    _flags("past-huge", "--past 10^9 (its int64 check computed a billion-digit power)",
+           "must fit int64", "--past", HUGE),
+    _flags("trials-huge", "--trials 10^9 (weeks, and a history too large for memory)",
+           "argument --trials: expected at most 1,000,000", "--trials", HUGE),
+    _flags("checkpoint-every-huge", "--checkpoint-every 10^9",
+           "argument --checkpoint-every: expected at most 1,000,000", "--checkpoint-every", HUGE),
+    _flags("full-units-1000", "--backend full --units 1000 (more solver iterations per "
+           "substep than a step may take; refused before its URDF)", "solver iterations",
+           "--backend", "full", "--units", "1000"),
     # -- config values -------------------------------------------------------------------
     _config("units-0-config", "robot.units = 0", "units", **{"robot.units": 0}),
     _config("units-float-config", "robot.units = 2.5", "units", **{"robot.units": 2.5}),
@@ -183,6 +203,17 @@ CASES: tuple[Case, ...] = (
     _config("past-64-config", "encoding.past = 64", "must fit int64", **{"encoding.past": 64}),
     _config("trials-0-config", "learning.trials = 0", "learning.trials", **{"learning.trials": 0}),
     _config("seed-neg-config", "learning.seed = -1", "learning.seed", **{"learning.seed": -1}),
+    _config("units-huge-config", "robot.units = 10^9", "robot.units: expected at most 1000",
+            **{"robot.units": 10**9}),
+    _config("past-huge-config", "encoding.past = 10^9", "must fit int64",
+            **{"encoding.past": 10**9}),
+    _config("trials-huge-config", "learning.trials = 10^9",
+            "learning.trials: expected at most 1,000,000", **{"learning.trials": 10**9}),
+    _config("checkpoint-huge-config", "learning.checkpoint_every = 10^9",
+            "learning.checkpoint_every: expected at most 1,000,000",
+            **{"learning.checkpoint_every": 10**9}),
+    _config("max-steps-huge-config", "task.max_steps = 10^9 (one trial of a billion steps)",
+            "task.max_steps: expected at most 100,000", **{"task.max_steps": 10**9}),
     _config("goal-nan", "goal NaN", "task.goal[0]", **{"task.goal": [float("nan"), 1.0]}),
     _config("goal-inf", "goal inf", "task.goal[1]", **{"task.goal": [-1.0, float("inf")]}),
     _config("goal-at-start", "goal inside the start radius", "goal_radius",
@@ -243,6 +274,8 @@ CASES: tuple[Case, ...] = (
     ),
     # -- generate ------------------------------------------------------------------------
     _generate("gen-units-0", "generate: units 0", "--units", "--units", "0"),
+    _generate("gen-units-huge", "generate: units 10^9", "argument --units: expected at most",
+              "--units", HUGE),
     _generate("gen-link", "generate: link length ≤ 2 × radius", "link_length/2",
               "--units", "2", "--link-length", "0.05"),
     _generate("gen-radius", "generate: radius ≥ link_length/2", "radius",
@@ -274,6 +307,19 @@ CASES: tuple[Case, ...] = (
          "--actions", "++++++"), expect="±25° limit"),
     Case("rollout-hz-huge", "rollout: --hz 1e9", ("rollout", "--units", "2", "--actions", "+",
          "--hz", "1e9"), expect="hz: expected <= 10000"),
+    Case("rollout-units-huge", "rollout: --units 10^9", ("rollout", "--units", HUGE,
+         "--actions", "+"), expect="argument --units: expected at most"),
+    # -- markov-check and spaces ---------------------------------------------------------
+    Case("markov-units-huge", "markov-check: --units 10^9", ("markov-check", "--units", HUGE,
+         "--past", "1"), expect="argument --units: expected at most"),
+    Case("markov-past-huge", "markov-check: --past 10^9 (its size estimate allocated masks "
+         "per step of memory)", ("markov-check", "--units", "3", "--past", HUGE),
+         expect="max(P, N - 1) <= 64"),
+    Case("markov-samples-huge", "markov-check: --samples 10^9", ("markov-check", "--units", "6",
+         "--past", "1", "--initial", "random", "--samples", HUGE),
+         expect="at most 20,000,000 random starts"),
+    Case("spaces-units-huge", "spaces: --units 10^9", ("spaces", "--units", HUGE),
+         expect="units: expected at most 1000"),
     Case("rollout-gif-unwritable", "rollout: --gif cannot be created", ("rollout", "--units",
          "2", "--actions", "+", "--cache-dir", CACHE, "--gif", f"{UNWRITABLE}/r.gif"),
          expect="cannot write"),
@@ -287,6 +333,23 @@ CASES: tuple[Case, ...] = (
     _sweep("sweep-seeds-0", "sweep: --seeds 0", "--seeds", "--out", "sweep", "--seeds", "0"),
     _sweep("sweep-jobs-huge", "sweep: --jobs 1000000 on the local executor", "--jobs",
            "--out", "sweep", "--jobs", "1000000"),
+    _sweep("sweep-jobs-huge-ray", "sweep: --jobs 10^9 with --executor ray (a local Ray of a "
+           "billion CPUs; the pre-fill's processes)", "4 per core", "--out", "sweep", "--jobs",
+           HUGE, "--executor", "ray"),
+    _sweep("sweep-ray-down", "sweep: --executor ray --address 127.0.0.1:1 (it pre-filled and "
+           "wrote sweep.json, then ray.init hung)", f"--address {RAY_DOWN}: no Ray cluster",
+           "--out", "sweep", "--executor", "ray", "--address", RAY_DOWN),
+    _sweep("sweep-units-huge", "sweep: --units 10^9", "sweep units: expected at most 1000",
+           "--out", "sweep", "--units", HUGE),
+    _sweep("sweep-past-huge", "sweep: --past 10^9", "must fit int64", "--out", "sweep",
+           "--past", HUGE),
+    _sweep("sweep-seeds-huge", "sweep: --seeds 10^9", "argument --seeds: expected at most "
+           "100,000", "--out", "sweep", "--seeds", HUGE),
+    _sweep("sweep-trials-huge", "sweep: --trials 10^9", "argument --trials: expected at most",
+           "--out", "sweep", "--trials", HUGE),
+    _sweep("sweep-aliasing-huge", "sweep: --aliasing-episodes 10^9 (after every cell)",
+           "argument --aliasing-episodes: expected at most", "--out", "sweep",
+           "--aliasing-episodes", HUGE),
     _sweep("sweep-config", "sweep: config with physics.hz = 1e9", "hz: expected <= 10000",
            "--out", "sweep", "--config", "bad.toml",
            files={"bad.toml": tiny_toml(**{"physics.hz": 1e9})}),
@@ -302,6 +365,17 @@ CASES: tuple[Case, ...] = (
     Case("cache-fill-config", "cache fill: config with physics.hz = 1e9", ("cache", "fill",
          "--config", "bad.toml", "--cache-dir", CACHE),
          {"bad.toml": tiny_toml(**{"physics.hz": 1e9})}, expect="hz: expected <= 10000"),
+    Case("cache-fill-units-huge", "cache fill: --units 10^9", ("cache", "fill", "--units", HUGE,
+         "--cache-dir", CACHE), expect="argument --units: expected at most"),
+    Case("cache-info-units-huge", "cache info: --units 10^9", ("cache", "info", "--units", HUGE,
+         "--cache-dir", CACHE), expect="argument --units: expected at most"),
+    Case("cache-fill-shard-huge", "cache fill: --shard-size 10^9", ("cache", "fill", "--units",
+         "2", "--cache-dir", CACHE, "--shard-size", HUGE),
+         expect="argument --shard-size: expected at most 1,000,000"),
+    Case("cache-fill-ray-down", "cache fill: --executor ray --address 127.0.0.1:1 (nothing "
+         "listens; ray.init retried it without end, and Ctrl-C did not stop it)", ("cache",
+         "fill", "--units", "5", "--cache-dir", CACHE, "--executor", "ray", "--address",
+         RAY_DOWN), expect=f"--address {RAY_DOWN}: no Ray cluster answers there within 5 s"),
     Case("cache-info-file", "cache info: --cache-dir is a file", ("cache", "info", "--units",
          "2", "--cache-dir", "afile"), {"afile": "x"}, expect="is a file"),
     Case("cache-info-native", "cache info: native friction has no cache", ("cache", "info",
@@ -314,6 +388,15 @@ CASES: tuple[Case, ...] = (
     Case("baselines-whole-body-9", "baselines: --whole-body-units 9 (table too large)",
          ("baselines", "--units", "2", "--trials", "5", "--cache-dir", CACHE, "--out", "b",
           "--whole-body-units", "9"), expect="--whole-body-units"),
+    Case("baselines-units-huge", "baselines: --units 10^9", ("baselines", "--units", HUGE,
+         "--trials", "5", "--cache-dir", CACHE, "--out", "b"),
+         expect="argument --units: expected at most"),
+    Case("baselines-trials-huge", "baselines: --trials 10^9", ("baselines", "--units", "2",
+         "--trials", HUGE, "--cache-dir", CACHE, "--out", "b"),
+         expect="argument --trials: expected at most"),
+    Case("baselines-whole-body-trials-huge", "baselines: --whole-body-trials 10^9",
+         ("baselines", "--units", "2", "--trials", "5", "--whole-body-trials", HUGE,
+          "--cache-dir", CACHE, "--out", "b"), expect="argument --whole-body-trials"),
     # -- run directories -----------------------------------------------------------------
     Case("out-unwritable", "--out cannot be created (cold cache: refused before the fill)",
          (*_train()[:4], f"{UNWRITABLE}/run", "--cache-dir", CACHE),
@@ -359,6 +442,12 @@ CASES: tuple[Case, ...] = (
     Case("evaluate-gif-unwritable", "evaluate, --gif cannot be created",
          ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--gif", f"{UNWRITABLE}/g.gif"),
          needs_run=True, expect="cannot write"),
+    Case("evaluate-units-huge", "evaluate: --units 10^9 (transfer to a billion-joint body)",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--units", HUGE), needs_run=True,
+         expect="argument --units: expected at most"),
+    Case("evaluate-episodes-huge", "evaluate: --stochastic --episodes 10^9",
+         ("evaluate", "--run", RUN, "--cache-dir", CACHE, "--stochastic", "--episodes", HUGE),
+         needs_run=True, expect="argument --episodes: expected at most"),
     Case("evaluate-not-a-run", "evaluate, not a run directory",
          ("evaluate", "--run", "nothing", "--cache-dir", CACHE), expect="not a run directory"),
 )  # fmt: skip
@@ -442,6 +531,7 @@ def process_argv(argv: Sequence[str], folder: Path) -> tuple[int, str, str]:
         capture_output=True,
         text=True,
         timeout=120,
+        env=_process_env(),
     )
     return result.returncode, result.stdout, result.stderr
 
@@ -459,15 +549,38 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("`", "'")
 
 
-#: A fill long enough to be interrupted in the middle: N = 5 on two worker processes.
-SIGTERM_FILL = ("cache", "fill", "--units", "5", "--jobs", "2", "--cache-dir", CACHE)
+#: A fill long enough to be interrupted in the middle: N = 7 on two worker processes, 550
+#: primitives, about 30 s on a loaded 2-core machine; its first journaled primitive comes
+#: after about 3 s, so the signal lands with most of the fill still to do.
+SIGTERM_FILL = ("cache", "fill", "--units", "7", "--jobs", "2", "--cache-dir", CACHE)
 
 
-def sigterm_during_fill(folder: Path, delay_s: float = 5.0) -> tuple[bool, str]:
-    """SIGTERM a real ``cache fill`` ``delay_s`` after its start (workers running).
+def _process_env() -> dict[str, str]:
+    """The environment of a real process: this checkout first on the path (an installed
+    copy elsewhere, such as another worktree's editable install, must not answer)."""
+    paths = [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
 
-    Passes with exit code 143, at most one line on stderr, and neither a traceback nor
-    multiprocessing's leaked-semaphore warning.  Returns ``(ok, markdown row)``.
+
+def journaled_bytes(cache_dir: Path) -> int:
+    """Record bytes in the primitive cache's journal so far (0 before the first record)."""
+    for path in cache_dir.glob("*.journal"):
+        raw = path.read_bytes()
+        newline = raw.find(b"\n")  # the header line, then fixed-size records
+        if newline >= 0:
+            return len(raw) - newline - 1
+    return 0
+
+
+def sigterm_during_fill(folder: Path, limit_s: float = 120.0) -> tuple[bool, str]:
+    """SIGTERM a real ``cache fill`` as soon as its first primitive is journaled.
+
+    The signal is sent at a point the benchmark sees, not after a fixed delay (a quiet
+    machine finished the old N = 5 fill in 2.2-2.7 s, before its 5 s signal), and only
+    while the fill is still running; if it was not (it finished, or never journaled
+    within ``limit_s``), the row fails and says so.  Passes with exit code 143, at most
+    one line on stderr, and neither a traceback nor multiprocessing's leaked-semaphore
+    warning.  Returns ``(ok, markdown row)``.
     """
     proc = subprocess.Popen(
         [sys.executable, "-m", "training.cli", *SIGTERM_FILL],
@@ -475,22 +588,37 @@ def sigterm_during_fill(folder: Path, delay_s: float = 5.0) -> tuple[bool, str]:
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        env=_process_env(),
     )
-    time.sleep(delay_s)
-    proc.send_signal(signal.SIGTERM)
+    start, signalled = time.perf_counter(), None
+    while proc.poll() is None and time.perf_counter() - start < limit_s:
+        if journaled_bytes(folder / CACHE) > 0:
+            proc.send_signal(signal.SIGTERM)
+            signalled = time.perf_counter() - start
+            break
+        time.sleep(0.01)
+    if signalled is None and proc.poll() is None:
+        proc.kill()
     _, err = proc.communicate(timeout=120)
     lines = [line for line in err.splitlines() if line.strip()]
     ok = (
-        proc.returncode == 143
+        signalled is not None
+        and proc.returncode == 143
         and len(lines) <= 1
         and "Traceback" not in err
         and "leaked" not in err
     )
-    shown = lines[-1] if ok or not lines else f"{len(lines)} lines, the last: {lines[-1]}"
+    if signalled is None:
+        shown = f"not signalled: the fill ended or journaled nothing within {limit_s:g} s"
+    elif not lines:
+        shown = "(nothing)"
+    else:
+        shown = lines[-1] if len(lines) == 1 else f"{len(lines)} lines, the last: {lines[-1]}"
+    when = f"{signalled:.1f} s in" if signalled is not None else "never"
     command = " ".join(["snake-bullet", *SIGTERM_FILL])
     return ok, (
-        f"| SIGTERM {delay_s:g} s into the fill | `{command}` | {proc.returncode}"
-        f"{'' if ok else ' **FAIL**'} | `{_cell(shown.strip())}` |"
+        f"| SIGTERM at the first journaled primitive ({when}) | `{command}` | "
+        f"{proc.returncode}{'' if ok else ' **FAIL**'} | `{_cell(shown.strip())}` |"
     )
 
 
@@ -502,6 +630,11 @@ def main_table(argv: list[str] | None = None) -> int:
         type=float,
         default=1.0,
         help="a case taking this many CPU seconds more than the reference fails (default 1)",
+    )
+    parser.add_argument(
+        "--rows",
+        help="only the cases whose name matches one of these comma-separated shell "
+        "patterns, e.g. '*-huge*,*ray*'",
     )
     parser.add_argument(
         "--signals",
@@ -517,7 +650,15 @@ def main_table(argv: list[str] | None = None) -> int:
     runner = run_process if args.subprocess else run_case
     failures = 0
     times: list[tuple[float, float, str]] = []
-    rows = ["| bad input | command | exit | message (stderr, one line) |", "|---|---|---|---|"]
+    rows = [
+        "| bad input | command | exit | message (stderr, one line) | CPU-s | wall s |",
+        "|---|---|---|---|---|---|",
+    ]
+    cases = [
+        c
+        for c in CASES
+        if not args.rows or any(fnmatch.fnmatch(c.name, p) for p in args.rows.split(","))
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         prepared = prepare_run(Path(tmp) / "prepared")
         # The reference workload, timed the same way: parsing `--help` (imports included
@@ -526,7 +667,7 @@ def main_table(argv: list[str] | None = None) -> int:
         cpu, wall = cpu_seconds(args.subprocess), time.perf_counter()
         (process_argv if args.subprocess else run_argv)(["--help"], Path(tmp) / "reference")
         reference = (cpu_seconds(args.subprocess) - cpu, time.perf_counter() - wall)
-        for case in CASES:
+        for case in cases:
             folder = Path(tmp) / case.name
             folder.mkdir()
             set_up(case, folder, prepared if case.needs_run else None)
@@ -550,14 +691,13 @@ def main_table(argv: list[str] | None = None) -> int:
             failures += not ok
             command = " ".join(["snake-bullet", *case.argv])
             rows.append(
-                f"| {case.what} | `{_cell(command)}` | {code}"
-                f"{'' if ok else f' **FAIL** ({times[-1][0]:.2f} CPU-s)'} "
-                f"| `{_cell(err.strip())}` |"
+                f"| {case.what} | `{_cell(command)}` | {code}{'' if ok else ' **FAIL**'} "
+                f"| `{_cell(err.strip())}` | {times[-1][0]:.2f} | {times[-1][1]:.2f} |"
             )
     print("\n".join(rows))
     slow_cpu, slow_wall, slow_name = max(times)
     print(
-        f"{len(CASES)} cases; slowest {slow_name!r}: {slow_cpu:.2f} CPU-s, {slow_wall:.2f} s "
+        f"{len(cases)} cases; slowest {slow_name!r}: {slow_cpu:.2f} CPU-s, {slow_wall:.2f} s "
         f"wall; median {statistics.median(t[0] for t in times):.2f} CPU-s; reference "
         f"'snake-bullet --help': {reference[0]:.2f} CPU-s, {reference[1]:.2f} s wall "
         f"({'real processes' if args.subprocess else 'in-process'})",

@@ -401,8 +401,12 @@ def check_train_feasible(
     reaches are simulated: at worst a new mirror couple every step, ``trials`` trials of
     ``task.max_steps`` steps, and never more than the reachable pairs.  That worst case
     in the engine's cost model (:func:`snake_bullet.cache.cost.estimated_seconds`) is
-    what is refused past :data:`MAX_ON_DEMAND_HOURS`.
+    what is refused past :data:`MAX_ON_DEMAND_HOURS`.  A full-backend PyBullet body too
+    long for its solver (its iterations, :meth:`PhysicsConfig.iterations_for`) is refused
+    before its URDF is built.
     """
+    if config.backend == "full" and config.physics.engine == "pybullet":
+        config.physics.iterations_for(config.robot.units)
     if config.backend != "cached":
         return None
     task, units, physics = config.task, config.robot.units, config.physics

@@ -9,7 +9,8 @@ from typing import Any
 from training.cli._types import (
     add_engine_argument,
     directory,
-    positive_int,
+    shard_size,
+    unit_count,
     with_engine,
     worker_count,
     writable_directory,
@@ -23,7 +24,7 @@ def add_parser(sub: Any) -> None:
     info = verbs.add_parser("info", help="show the cache file for a configuration")
     for q, kind in ((fill, writable_directory), (info, directory)):  # fill writes there
         q.add_argument("--config", help="TOML config (default: the paper's values)")
-        q.add_argument("--units", type=positive_int, help="number of units N")
+        q.add_argument("--units", type=unit_count, help="number of units N")
         q.add_argument("--cache-dir", type=kind, help="cache directory")
         add_engine_argument(q)
     fill.add_argument(
@@ -40,7 +41,7 @@ def add_parser(sub: Any) -> None:
     )
     fill.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
     fill.add_argument(
-        "--shard-size", type=positive_int, default=256, help="pairs per Ray task (default 256)"
+        "--shard-size", type=shard_size, default=256, help="pairs per Ray task (default 256)"
     )
     fill.set_defaults(func=_fill)
     info.set_defaults(func=_info)
@@ -74,8 +75,9 @@ def _fill(args: argparse.Namespace) -> int:
     from training.learner.task import make_graph
 
     if args.executor == "ray":
-        from snake_bullet.cache.fill_ray import import_ray
+        from snake_bullet.cache.fill_ray import check_ray_address, import_ray
 
+        check_ray_address(args.address)  # a cluster that is not there, before any work
         import_ray()  # the install hint before any work
     config, cache = _setup(args, args.jobs)
     try:

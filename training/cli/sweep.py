@@ -11,9 +11,10 @@ from typing import Any
 from training.cli._types import (
     add_engine_argument,
     int_range,
-    max_local_jobs,
-    positive_int,
+    seed_count,
+    trial_count,
     with_engine,
+    worker_count,
     writable_directory,
 )
 
@@ -52,17 +53,17 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--aliasing-episodes",
-        type=positive_int,
+        type=trial_count,
         default=None,
         help="Boltzmann episodes of each final table that measure the visited aliasing",
     )
     parser.add_argument(
-        "--seeds", type=positive_int, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
+        "--seeds", type=seed_count, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
     )
     parser.add_argument(
-        "--trials", type=positive_int, help="trials per cell (default: the config's)"
+        "--trials", type=trial_count, help="trials per cell (default: the config's)"
     )
-    parser.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    parser.add_argument("--jobs", type=worker_count, help="worker processes (default: all cores)")
     parser.add_argument(
         "--out",
         default="runs/sweep",
@@ -100,21 +101,18 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from snake_bullet.errors import ConfigError, expected
+    from snake_bullet.cache.fill_ray import check_ray_address
     from training.learner.config import load_config
     from training.report.sweep_results import summary_markdown
     from training.study.sweep import Sweep, import_ray
     from training.study.sweep_cells import ALIASING_EPISODES, plan_cells, study_pasts
 
     if args.executor == "ray":
-        import_ray()  # fail fast with the install hint, before any work
+        check_ray_address(args.address)  # a cluster that is not there, before any work
+        import_ray()  # fail fast with the install hint
     elif args.address:
         print(
             "snake-bullet sweep: note: --address is only used with --executor ray", file=sys.stderr
-        )
-    if args.executor == "local" and args.jobs is not None and args.jobs > max_local_jobs():
-        raise ConfigError(
-            expected("--jobs with --executor local", f"at most {max_local_jobs()}", args.jobs)
         )
     config = with_engine(load_config(args.config), args.engine)
     trials = args.trials if args.trials is not None else config.learning.trials

@@ -17,6 +17,7 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.render.cameras import CAMERAS
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index
@@ -100,13 +101,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     | ``goal`` | (−3, 3) | goal centre (m) |
     | ``friction`` | "coulomb" | ``"coulomb"`` or PyBullet's ``"native"`` (full backend only) |
     | ``backend`` | "cached" | ``"cached"`` primitive memo or ``"full"`` PyBullet |
-    | ``max_episode_steps`` | ``None`` | the env's own step cap; ``None`` leaves it to TimeLimit |
+    | ``max_episode_steps`` | ``None`` | the env's own step cap (<= 100,000), or TimeLimit's |
     | ``obs_mode`` | "paper" | ``"paper"`` or ``"continuous"`` |
     | ``render_mode`` | ``None`` | ``"rgb_array"``: TinyRenderer frames, no GUI or GPU |
     | ``config`` | ``TrainConfig()`` | every other parameter (unit, physics, bins, rewards) |
     | ``cache_dir`` | user cache | where the primitive memo lives |
     | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` |
-    | ``width``, ``height`` | 240, 180 | frame size in pixels |
+    | ``width``, ``height`` | 240, 180 | frame size in pixels (8 to 4096) |
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
@@ -142,6 +143,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             raise ConfigError(
                 expected("max_episode_steps", "None or an integer >= 1", max_episode_steps)
             )
+        if max_episode_steps is not None and max_episode_steps > MAX_STEPS:
+            raise ConfigError(
+                expected("max_episode_steps", f"at most {MAX_STEPS:,}", max_episode_steps)
+            )
+        from snake_bullet.render.frames import check_frame_size
+
+        check_frame_size(width, height)  # now, not at the first render()
         overrides: dict[str, Any] = {}
         for key, value in (
             ("robot.units", units),
@@ -168,8 +176,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         backend_impl = backend_for(cfg, self.graph, cache_dir)
         try:
             # The task never times out by itself: truncation is the wrapper's, or ours.
-            uncapped = cfg.fixed_task().replace(**{"task.max_steps": _NO_CAP})
-            self.task = ReachTask(uncapped, backend_impl, self.graph, self.encoder)
+            self.task = ReachTask(
+                cfg.fixed_task(), backend_impl, self.graph, self.encoder, max_steps=_NO_CAP
+            )
         except BaseException:
             backend_impl.close()
             raise
