@@ -136,7 +136,8 @@ def report(record: dict[str, Any], reference: str) -> str:
     lines = [
         f"### N = {record['units']}: {len(record['pairs'])} pairs, reference {reference}",
         "",
-        "| engine | ms / primitive | displacement median | p95 | max | yaw ° median | p95 | max |",
+        "| engine | ms / primitive | relative displacement error: median | p95 | max "
+        "| yaw error °: median | p95 | max |",
         "|---|---|---|---|---|---|---|---|",
     ]
     ref = runs[reference]["values"]
@@ -147,8 +148,8 @@ def report(record: dict[str, Any], reference: str) -> str:
         e = errors(data["values"], ref)
         d, y = e["displacement"], e["yaw_deg"]
         lines.append(
-            f"| {name} | {data['ms']:.3g} | {d[0]:.2%} | {d[1]:.2%} | {d[2]:.2%} | "
-            f"{y[0]:.3f} | {y[1]:.3f} | {y[2]:.3f} |"
+            f"| {name} | {data['ms']:.3g} | {d[0]:.1e} | {d[1]:.1e} | {d[2]:.1e} | "
+            f"{y[0]:.1e} | {y[1]:.1e} | {y[2]:.1e} |"
         )
     names = list(runs)
     lines += ["", "Every engine against every other (displacement median / max):", ""]
@@ -161,7 +162,7 @@ def report(record: dict[str, Any], reference: str) -> str:
                 cells.append("–")
             else:
                 d = errors(runs[a]["values"], runs[b]["values"])["displacement"]
-                cells.append(f"{d[0]:.2%} / {d[2]:.2%}")
+                cells.append(f"{d[0]:.1e} / {d[2]:.1e}")
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Iterator
-from types import TracebackType
-from typing import Any, Self
+from typing import Any
 
 from snake_bullet.errors import ConfigError
+from snake_bullet.sim.lifecycle import ClosesOnExit
 
 
 @contextlib.contextmanager
@@ -54,7 +54,7 @@ def connect_direct() -> BulletClient:
         return BulletClient(connection_mode=pybullet.DIRECT)
 
 
-class ClientOwner:
+class ClientOwner(ClosesOnExit):
     """Holds one client; ``close()`` is idempotent and ``with`` closes it."""
 
     _client: Any = None
@@ -76,14 +76,3 @@ class ClientOwner:
             with contextlib.suppress(pybullet.error):
                 client.disconnect()
         self._release()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -63,8 +63,6 @@ import math
 import os
 import warnings
 from collections.abc import Sequence
-from types import TracebackType
-from typing import Self
 
 import mujoco
 import numba
@@ -76,6 +74,7 @@ from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset
 from snake_bullet.sim.trajectory import cosine_profile
 
 #: Servo velocity gain (N·m·s/rad).  kv·dt ≫ any joint's effective inertia, so the joint
@@ -289,7 +288,7 @@ def _loop(
 
 
 # -- the world ----------------------------------------------------------------------------
-class MujocoWorld:
+class MujocoWorld(ClosesOnExit):
     """A flat ground and one N-unit snake in MuJoCo, advanced one control step at a time."""
 
     _kind = "MujocoWorld"
@@ -389,17 +388,6 @@ class MujocoWorld:
         self.model = None
         self.data = None
 
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
-
     def _check_open(self) -> None:
         if self._closed:
             raise ConfigError(f"this {self._kind} is closed")
@@ -408,15 +396,7 @@ class MujocoWorld:
     def reset(self, pose: Pose = (0.0, 0.0, 0.0), shape_deg: Sequence[float] | None = None) -> None:
         """Place the head at ``pose`` in the given shape, at rest, and let it settle."""
         self._check_open()
-        x, y, yaw = (float(v) for v in pose)
-        if not all(math.isfinite(v) for v in (x, y, yaw)):
-            raise ConfigError(expected("pose", "finite (x, y, yaw)", pose))
-        shape = [0.0] * self.units if shape_deg is None else [float(a) for a in shape_deg]
-        if len(shape) != self.units:
-            raise ConfigError(expected("shape", f"{self.units} joint angles", len(shape)))
-        limit = self.spec.joint_limit_deg
-        if any(abs(a) > limit for a in shape):
-            raise ConfigError(expected("shape", f"angles within ±{limit:g}°", shape))
+        (x, y, yaw), shape = checked_reset(self.units, self.spec, pose, shape_deg)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)  # a fresh state: no warm start, no history
         self._stats[:] = 0.0

@@ -38,8 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from types import TracebackType
-from typing import Any, Self
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -50,6 +49,7 @@ from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset
 from snake_bullet.sim.trajectory import cosine_profile
 
 #: ``(dx, dy, dyaw, residual speed m/s, drift m, turn rad)``, as a cached primitive.
@@ -416,7 +416,7 @@ class _Params:
         )
 
 
-class ReducedWorld:
+class ReducedWorld(ClosesOnExit):
     """The :class:`snake_bullet.sim.world.World` interface on the reduced planar model."""
 
     _kind = "ReducedWorld"
@@ -455,30 +455,11 @@ class ReducedWorld:
         """Idempotent; a closed world refuses every call but ``close``."""
         self._open = False
 
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
-
     # -- state ---------------------------------------------------------------------
     def reset(self, pose: Pose = (0.0, 0.0, 0.0), shape_deg: Sequence[float] | None = None) -> None:
         """Place the head at ``pose`` in the given shape, at rest, and let it settle."""
         self._require_open()
-        x, y, yaw = (float(v) for v in pose)
-        if not all(math.isfinite(v) for v in (x, y, yaw)):
-            raise ConfigError(expected("pose", "finite (x, y, yaw)", pose))
-        shape = [0.0] * self.units if shape_deg is None else [float(a) for a in shape_deg]
-        if len(shape) != self.units:
-            raise ConfigError(expected("shape", f"{self.units} joint angles", len(shape)))
-        limit = self.spec.joint_limit_deg
-        if any(abs(a) > limit for a in shape):
-            raise ConfigError(expected("shape", f"angles within ±{limit:g}°", shape))
+        (x, y, yaw), shape = checked_reset(self.units, self.spec, pose, shape_deg)
         self._targets = np.radians(np.array(shape, dtype=float))
         _place(self._state, x, y, yaw, self._targets)
         self._hold(self._p.settle)

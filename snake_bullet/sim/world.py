@@ -23,6 +23,7 @@ from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.client import ClientOwner, connect_direct, pybullet, quiet_stdout
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.friction import make_friction
+from snake_bullet.sim.lifecycle import checked_reset
 from snake_bullet.sim.trajectory import cosine_profile
 
 
@@ -115,15 +116,7 @@ class World(ClientOwner):
     # -- state ---------------------------------------------------------------------
     def reset(self, pose: Pose = (0.0, 0.0, 0.0), shape_deg: Sequence[float] | None = None) -> None:
         """Place the head at ``pose`` in the given shape, at rest, and let it settle."""
-        x, y, yaw = (float(v) for v in pose)
-        if not all(math.isfinite(v) for v in (x, y, yaw)):
-            raise ConfigError(expected("pose", "finite (x, y, yaw)", pose))
-        shape = [0.0] * self.units if shape_deg is None else [float(a) for a in shape_deg]
-        if len(shape) != self.units:
-            raise ConfigError(expected("shape", f"{self.units} joint angles", len(shape)))
-        limit = self.spec.joint_limit_deg
-        if any(abs(a) > limit for a in shape):
-            raise ConfigError(expected("shape", f"angles within ±{limit:g}°", shape))
+        (x, y, yaw), shape = checked_reset(self.units, self.spec, pose, shape_deg)
         self._load()
         client = self.client
         # The base position PyBullet takes is the inertial frame: the link centre.
