@@ -350,3 +350,40 @@ def test_bad_arguments_fail_at_the_boundary(cache_dir):
     ):
         with pytest.raises(ConfigError):
             _env(cache_dir, **kwargs)
+
+
+# -- close, then reset (Stable-Baselines3's checker closes before its NaN check) ---------
+def test_reset_after_close_opens_what_close_released(cache_dir):
+    """Mutation: without the re-open in ``reset`` the second reset raises AttributeError."""
+    env = _env(cache_dir, render_mode="rgb_array")
+    try:
+        first = [s[0].tolist() for s in _run(env, GAIT[:6])]
+        env.render()
+        env.close()
+        with pytest.raises(ResetNeeded):
+            env.step(1)
+        with pytest.raises(ResetNeeded):
+            env.render()
+        env.close()  # twice is fine
+        assert [s[0].tolist() for s in _run(env, GAIT[:6])] == first  # same episode again
+        assert env.render().shape == (180, 240, 3)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("obs_mode", ["paper", "continuous"])
+def test_stable_baselines3_check_env(cache_dir, obs_mode):
+    """SB3's full checker, render check included (it renders, closes, then resets)."""
+    sb3_checker = pytest.importorskip(
+        "stable_baselines3.common.env_checker",
+        reason="stable-baselines3 is not installed (it needs torch; not a test dependency)",
+    )
+    env = gymnasium.make(
+        ENV_ID, units=UNITS, cache_dir=cache_dir, obs_mode=obs_mode, render_mode="rgb_array"
+    )
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the continuous Box's infinite bound
+            sb3_checker.check_env(env.unwrapped, warn=True, skip_render_check=False)
+    finally:
+        env.close()

@@ -165,14 +165,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.spec_unit = cfg.robot.spec
         self.graph = make_graph(cfg)
         self.encoder = StateEncoder(cfg.encoding, len(cfg.task.actions_deg))
-        backend_impl = backend_for(cfg, self.graph, cache_dir)
-        try:
-            # The task never times out by itself: truncation is the wrapper's, or ours.
-            uncapped = cfg.fixed_task().replace(**{"task.max_steps": _NO_CAP})
-            self.task = ReachTask(uncapped, backend_impl, self.graph, self.encoder)
-        except BaseException:
-            backend_impl.close()
-            raise
+        self._cache_dir = cache_dir
+        self._open_task()
         self._renderer: Any = None
         self._needs_reset = True
 
@@ -189,6 +183,18 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             low = np.array([0.0, -1.0, -1.0] + [-limit] * n, dtype=np.float64)
             high = np.array([np.inf, 1.0, 1.0] + [limit] * n, dtype=np.float64)
             self.observation_space = spaces.Box(low, high, dtype=np.float64)
+
+    def _open_task(self) -> None:
+        """The task and its backend (again after :meth:`close`, which released them)."""
+        cfg = self.config
+        backend_impl = backend_for(cfg, self.graph, self._cache_dir)
+        try:
+            # The task never times out by itself: truncation is the wrapper's, or ours.
+            uncapped = cfg.fixed_task().replace(**{"task.max_steps": _NO_CAP})
+            self.task = ReachTask(uncapped, backend_impl, self.graph, self.encoder)
+        except BaseException:
+            backend_impl.close()
+            raise
 
     # -- observations -------------------------------------------------------------------
     def history_slots(self) -> list[int]:
@@ -231,7 +237,10 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        self.task.reset()
+        if self.task is None:  # closed: open what close() released
+            self._open_task()
+        else:
+            self.task.reset()
         self._needs_reset = False
         if self._renderer is not None:
             self._renderer.clear_trail()
@@ -300,6 +309,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
                 'pass render_mode="rgb_array" to gymnasium.make'
             )
             return None
+        if self.task is None:
+            raise ResetNeeded("this env is closed: call reset() before render()")
         from snake_bullet.render.cameras import follow_camera, overview_camera
 
         scene = self._scene()
@@ -319,11 +330,16 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         return scene.image(view)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        """Close the offscreen scene and the backend (saving the memo); idempotent.  A
+        later ``reset()`` opens them again."""
+        renderer, self._renderer = getattr(self, "_renderer", None), None
         task = getattr(self, "task", None)
-        if task is not None:
-            task.backend.close()
-            self.task = None  # type: ignore[assignment]
+        self.task = None  # type: ignore[assignment]
+        self._needs_reset = True
+        try:
+            if renderer is not None:
+                renderer.close()
+        finally:
+            if task is not None:
+                task.backend.close()
         super().close()
