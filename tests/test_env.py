@@ -344,12 +344,30 @@ def test_bad_arguments_fail_at_the_boundary(cache_dir):
     for kwargs in (
         {"obs_mode": "pixels"},
         {"render_mode": "human"},
+        {"info": "none"},
         {"camera": "side"},
         {"max_episode_steps": 0},
         {"backend": "gpu"},
     ):
         with pytest.raises(ConfigError):
             _env(cache_dir, **kwargs)
+
+
+def test_actions_outside_the_space_are_refused(cache_dir):
+    """The integer fast path keeps Discrete's rule.  Mutation: accepting any index >= 0
+    lets ``step(2)`` through (an IndexError deep in the task)."""
+    from snake_bullet.errors import ConfigError
+
+    env = _env(cache_dir)
+    try:
+        env.reset(seed=0)
+        for bad in (2, -1, 1.0, "1", np.int64(2), np.array([1]), None):
+            with pytest.raises(ConfigError, match="action"):
+                env.step(bad)
+        for good in (np.int64(1), np.array(0), 1):
+            assert env.step(good)[4]["steps"] >= 1
+    finally:
+        env.close()
 
 
 # -- close, then reset (Stable-Baselines3's checker closes before its NaN check) ---------
@@ -387,3 +405,59 @@ def test_stable_baselines3_check_env(cache_dir, obs_mode):
             sb3_checker.check_env(env.unwrapped, warn=True, skip_render_check=False)
     finally:
         env.close()
+
+
+# -- info="minimal" and the vector path -------------------------------------------------
+def test_minimal_info_keeps_outcome_and_terms_and_changes_nothing_else(cache_dir):
+    """Mutation: returning the full dict in minimal mode fails the key sets."""
+    steps = {}
+    for mode in ("full", "minimal"):
+        env = _env(cache_dir, info=mode)
+        try:
+            env.reset(seed=0)
+            steps[mode] = _run(env, [0] * 10)  # ends on the joint penalty, step 6
+        finally:
+            env.close()
+    full, minimal = steps["full"], steps["minimal"]
+    for (o1, r1, te1, tr1, _), (o2, r2, te2, tr2, _) in zip(full, minimal, strict=True):
+        assert (o1.tolist(), r1, te1, tr1) == (o2.tolist(), r2, te2, tr2)
+    *running, last = minimal
+    assert all(info == {"is_success": False} for *_, info in running)
+    assert last[4] == {
+        "is_success": False,
+        "outcome": "penalty_joint",
+        "reward_goal": 0.0,
+        "reward_direction": 0.0,
+        "reward_joint": -50.0,
+    }
+    assert {k: full[-1][4][k] for k in last[4]} == last[4]
+    assert len({id(s[4]) for s in minimal}) == len(minimal)  # a new dict every step
+
+
+def test_make_vec_sync(cache_dir):
+    """``gymnasium.make_vec`` builds a SyncVectorEnv of registered envs with the kwargs;
+    each sub-env is the single env, step for step."""
+    vec = gymnasium.make_vec(
+        ENV_ID,
+        num_envs=3,
+        vectorization_mode="sync",
+        units=UNITS,
+        cache_dir=cache_dir,
+        info="minimal",
+    )
+    single = gymnasium.make(ENV_ID, units=UNITS, cache_dir=cache_dir)
+    try:
+        assert isinstance(vec, gymnasium.vector.SyncVectorEnv)
+        obs, infos = vec.reset(seed=0)
+        one, _ = single.reset(seed=0)
+        assert obs.shape == (3, *single.observation_space.shape)
+        for action in GAIT[:5]:
+            obs, rewards, terminated, truncated, infos = vec.step(np.array([action, 1, 0]))
+            one, reward, *_ = single.step(action)
+            assert obs[0].tolist() == one.tolist() and rewards[0] == reward
+            assert not (terminated.any() or truncated.any())
+        assert infos["is_success"].tolist() == [False, False, False]
+        assert "pose" not in infos
+    finally:
+        vec.close()
+        single.close()

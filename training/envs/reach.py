@@ -8,6 +8,7 @@ propagation of motion are those of the learner, bit for bit.
 from __future__ import annotations
 
 import math
+import operator
 import sys
 from typing import Any
 
@@ -23,6 +24,11 @@ from training.learner.encoding import StateEncoder, bin_index
 from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
 
 OBS_MODES = ("paper", "continuous")
+#: ``full``: every step's ``info`` has the state, distance, direction, pose, angles and
+#: steps besides the reward terms, the outcome and ``is_success``; ``minimal``: only
+#: ``is_success``, and the outcome and reward terms on the step that ends an episode,
+#: which a vector env copies cheaply (SB3's DummyVecEnv deep-copies every info).
+INFO_MODES = ("full", "minimal")
 #: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
 _NO_CAP = sys.maxsize
 
@@ -107,6 +113,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     | ``cache_dir`` | user cache | where the primitive memo lives |
     | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` |
     | ``width``, ``height`` | 240, 180 | frame size in pixels |
+    | ``info`` | "full" | or ``"minimal"``: ``is_success``, and terms and outcome at the end |
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
@@ -126,9 +133,12 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         camera: str = "overview",
         width: int = 240,
         height: int = 180,
+        info: str = "full",
     ) -> None:
         if obs_mode not in OBS_MODES:
             raise ConfigError(expected("obs_mode", f"one of {OBS_MODES}", obs_mode))
+        if info not in INFO_MODES:
+            raise ConfigError(expected("info", f"one of {INFO_MODES}", info))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = tuple(self.metadata["render_modes"])
             raise ConfigError(expected("render_mode", f"None or one of {modes}", render_mode))
@@ -158,6 +168,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.config = base.replace(**overrides) if overrides else base
         self.obs_mode, self.render_mode, self.camera = obs_mode, render_mode, camera
         self.width, self.height = width, height
+        self.info_mode = info
         self._max_steps = max_episode_steps
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.physics.control_dt}
 
@@ -170,7 +181,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self._renderer: Any = None
         self._needs_reset = True
 
-        n_actions = len(cfg.task.actions_deg)
+        n_actions = self._n_actions = len(cfg.task.actions_deg)
         self.action_space = spaces.Discrete(n_actions)
         enc = cfg.encoding
         if obs_mode == "paper":
@@ -202,8 +213,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         recent = self.encoder.history.recent(*self.task.history)
         return [a + 1 for a in recent] + [0] * (self.config.encoding.past - len(recent))
 
-    def _obs(self) -> np.ndarray:
-        distance, direction = self.task.observation()
+    def _obs(self, distance: float, direction: float) -> np.ndarray:
         if self.obs_mode == "paper":
             enc = self.encoder
             bins = [
@@ -216,21 +226,30 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         angles = [math.radians(a) for a in self.task.angles]
         return np.array([distance, math.sin(rad), math.cos(rad), *angles], dtype=np.float64)
 
-    def _info(self, terms: dict[str, float], outcome: int | None) -> dict[str, Any]:
-        distance, direction = self.task.observation()
-        return {
+    def _info(
+        self, terms: dict[str, float], outcome: int | None, distance: float, direction: float
+    ) -> dict[str, Any]:
+        """A new dict every step (vector envs add keys to it).  ``minimal``: only
+        ``is_success``, plus the outcome and the reward terms on a step that ends the
+        episode (on every other step the terms are all 0: each nonzero reward ends it)."""
+        success = outcome == SUCCESS
+        if self.info_mode == "minimal" and outcome is None:
+            return {"is_success": success}
+        info: dict[str, Any] = {
             "reward_goal": terms["goal"],
             "reward_direction": terms["direction"],
             "reward_joint": terms["joint"],
             "outcome": None if outcome is None else OUTCOMES[outcome],
-            "is_success": outcome == SUCCESS,
-            "state": self.task.state(),
-            "distance": distance,
-            "direction_deg": direction,
-            "pose": self.task.pose,
-            "angles": self.task.angles,
-            "steps": self.task.steps,
+            "is_success": success,
         }
+        if self.info_mode == "full":
+            info["state"] = self.task.state()
+            info["distance"] = distance
+            info["direction_deg"] = direction
+            info["pose"] = self.task.pose
+            info["angles"] = self.task.angles
+            info["steps"] = self.task.steps
+        return info
 
     # -- the Gymnasium API --------------------------------------------------------------
     def reset(
@@ -245,12 +264,17 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         if self._renderer is not None:
             self._renderer.clear_trail()
         zero = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
-        return self._obs(), self._info(zero, None)
+        distance, direction = self.task.observation()
+        return self._obs(distance, direction), self._info(zero, None, distance, direction)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise ResetNeeded("call reset() before step(), and again after an episode ends")
-        if not self.action_space.contains(action):
+        try:  # the common case (a Python or numpy integer) without Discrete.contains
+            index = operator.index(action)
+        except TypeError:
+            index = -1
+        if not 0 <= index < self._n_actions and not self.action_space.contains(action):
             raise ConfigError(expected("action", f"an element of {self.action_space}", action))
         result = self.task.step(int(action))
         terminated = result.outcome is not None
@@ -260,12 +284,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         outcome = TIMEOUT if truncated else result.outcome
         if terminated or truncated:
             self._needs_reset = True
+        distance, direction = self.task.observation()
         return (
-            self._obs(),
+            self._obs(distance, direction),
             float(result.reward),
             terminated,
             truncated,
-            self._info(result.terms, outcome),
+            self._info(result.terms, outcome, distance, direction),
         )
 
     # -- rendering ----------------------------------------------------------------------
