@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
 import snake_bullet  # noqa: F401  (registers the envs)
 from snake_bullet.backends import make_backend
@@ -70,13 +71,26 @@ def test_module_prefixed_id_imports_the_package(cache_dir):
 # -- Gymnasium's checker -----------------------------------------------------------------
 @pytest.mark.parametrize("obs_mode", ["paper", "continuous"])
 def test_check_env(cache_dir, obs_mode):
+    """Gymnasium's full check, render modes included: it makes the env once per mode in
+    ``metadata["render_modes"]``, and ``human`` needs a display.  Without one the render
+    check is the ``rgb_array`` env's alone (``tests/test_viewer.py`` has ``human``)."""
+    from snake_bullet.render.viewer import display_problem
+
     env = gymnasium.make(
-        ENV_ID, units=UNITS, cache_dir=cache_dir, obs_mode=obs_mode, render_mode="rgb_array"
+        ENV_ID,
+        units=UNITS,
+        cache_dir=cache_dir,
+        obs_mode=obs_mode,
+        render_mode="rgb_array",
+        speed=math.inf,  # the human env that check_env makes does not wait
     )
+    headless = display_problem() is not None
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            check_env(env.unwrapped)
+            check_env(env.unwrapped, skip_render_check=headless)
+            if headless:
+                env_render_passive_checker(env.unwrapped)
         messages = [str(w.message) for w in caught]
         # The goal distance has no upper bound, so the continuous Box's is +inf.
         expected = ["maximum value is infinity"] if obs_mode == "continuous" else []
@@ -343,8 +357,9 @@ def test_bad_arguments_fail_at_the_boundary(cache_dir):
 
     for kwargs in (
         {"obs_mode": "pixels"},
-        {"render_mode": "human"},
+        {"render_mode": "pixels"},
         {"info": "none"},
+        {"speed": 0},
         {"camera": "side"},
         {"max_episode_steps": 0},
         {"backend": "gpu"},

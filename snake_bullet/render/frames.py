@@ -99,7 +99,7 @@ class SceneRenderer(ClientOwner):
         pixel: float = 0.02,
     ) -> None:
         from snake_bullet.robot.generator import urdf_text, validate_units
-        from snake_bullet.sim.client import connect_direct, pybullet
+        from snake_bullet.sim.client import pybullet
 
         for name, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 8:
@@ -108,7 +108,7 @@ class SceneRenderer(ClientOwner):
         self.spec, self.width, self.height = spec, width, height
         self.goal, self.goal_radius = goal, goal_radius
         self._pb = pybullet
-        self._client = connect_direct()
+        self._client = self._connect()
         self._pixel = pixel
         try:
             self._build(urdf_text(spec, self.units), area, grid)
@@ -118,6 +118,12 @@ class SceneRenderer(ClientOwner):
         self._trail: list[int] = []
         self._trail_points: list[Point] = []
         self._trail_shape: int | None = None
+
+    def _connect(self) -> Any:
+        """The client the scene lives in: a headless one (the GUI viewer opens a window)."""
+        from snake_bullet.sim.client import connect_direct
+
+        return connect_direct()
 
     @property
     def aspect(self) -> float:

@@ -19,6 +19,7 @@ from gymnasium.error import ResetNeeded
 
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.render.cameras import CAMERAS
+from snake_bullet.render.viewer import require_display, step_period
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index
 from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
@@ -29,6 +30,9 @@ OBS_MODES = ("paper", "continuous")
 #: ``is_success``, and the outcome and reward terms on the step that ends an episode,
 #: which a vector env copies cheaply (SB3's DummyVecEnv deep-copies every info).
 INFO_MODES = ("full", "minimal")
+#: Frame size (pixels) of ``rgb_array`` frames and of the ``human`` window.
+FRAME_SIZE = (240, 180)
+WINDOW_SIZE = (800, 600)
 #: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
 _NO_CAP = sys.maxsize
 
@@ -108,15 +112,24 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     | ``backend`` | "cached" | ``"cached"`` primitive memo or ``"full"`` PyBullet |
     | ``max_episode_steps`` | ``None`` | the env's own step cap; ``None`` leaves it to TimeLimit |
     | ``obs_mode`` | "paper" | ``"paper"`` or ``"continuous"`` |
-    | ``render_mode`` | ``None`` | ``"rgb_array"``: TinyRenderer frames, no GUI or GPU |
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` (TinyRenderer, no GUI) or ``"human"`` (GUI) |
     | ``config`` | ``TrainConfig()`` | every other parameter (unit, physics, bins, rewards) |
     | ``cache_dir`` | user cache | where the primitive memo lives |
-    | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` |
-    | ``width``, ``height`` | 240, 180 | frame size in pixels |
+    | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` (``rgb_array``) |
+    | ``width``, ``height`` | 240, 180 | frame size in pixels (``human``: the window, 800 × 600) |
     | ``info`` | "full" | or ``"minimal"``: ``is_success``, and terms and outcome at the end |
+    | ``speed`` | 1.0 | ``human``: × real time (1.0: a step per 0.5 s); ``inf`` never waits |
+
+    ## Rendering
+    ``render_mode="human"`` opens PyBullet's GUI window (a second, never-stepped
+    client: :class:`snake_bullet.render.viewer.GuiViewer`), draws the current body on
+    every ``reset`` and ``step``, and keeps the camera on the head; ``render()`` draws
+    too and returns ``None``.  Without a display the constructor raises a one-line
+    ``ConfigError``.  ``close()`` closes the window; ``reset()`` after ``close()``
+    opens what ``close()`` released again.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 2}  # noqa: RUF012
 
     def __init__(
         self,
@@ -131,9 +144,10 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         config: TrainConfig | None = None,
         cache_dir: str | None = None,
         camera: str = "overview",
-        width: int = 240,
-        height: int = 180,
+        width: int | None = None,
+        height: int | None = None,
         info: str = "full",
+        speed: float = 1.0,
     ) -> None:
         if obs_mode not in OBS_MODES:
             raise ConfigError(expected("obs_mode", f"one of {OBS_MODES}", obs_mode))
@@ -167,10 +181,15 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         #: TimeLimit wrapper's or ``max_episode_steps``'s.
         self.config = base.replace(**overrides) if overrides else base
         self.obs_mode, self.render_mode, self.camera = obs_mode, render_mode, camera
-        self.width, self.height = width, height
-        self.info_mode = info
+        self.info_mode, self.speed = info, speed
+        size = WINDOW_SIZE if render_mode == "human" else FRAME_SIZE
+        self.width = size[0] if width is None else width
+        self.height = size[1] if height is None else height
         self._max_steps = max_episode_steps
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.physics.control_dt}
+        self._period = step_period(self.config.physics.control_dt, speed)
+        if render_mode == "human":  # before anything is built: one line, never a crash
+            require_display()
 
         cfg = self.config
         self.spec_unit = cfg.robot.spec
@@ -263,6 +282,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self._needs_reset = False
         if self._renderer is not None:
             self._renderer.clear_trail()
+        if self.render_mode == "human":
+            self.render()
         zero = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
         distance, direction = self.task.observation()
         return self._obs(distance, direction), self._info(zero, None, distance, direction)
@@ -284,6 +305,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         outcome = TIMEOUT if truncated else result.outcome
         if terminated or truncated:
             self._needs_reset = True
+        if self.render_mode == "human":
+            self.render()
         distance, direction = self.task.observation()
         return (
             self._obs(distance, direction),
@@ -311,27 +334,44 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             )
             self._frame_points = [p for seg in start for p in seg]
             self._frame_points += goal_points(cfg.task.goal, r)
-            view = overview_camera(self._frame_points, self.width / self.height, margin=0.6)
-            pixel = view.pixel_size(self.height) if self.camera == "overview" else 0.02
-            self._renderer = SceneRenderer(
-                self.spec_unit,
-                cfg.robot.units,
-                goal=cfg.task.goal,
-                goal_radius=r,
-                width=self.width,
-                height=self.height,
-                area=area_around(self._frame_points, 3.0),
-                grid=grid_spacing(pixel),
-                pixel=pixel,
-            )
+            common: dict[str, Any] = {
+                "goal": cfg.task.goal,
+                "goal_radius": r,
+                "width": self.width,
+                "height": self.height,
+                "area": area_around(self._frame_points, 3.0),
+            }
+            if self.render_mode == "human":
+                from snake_bullet.render.viewer import GuiViewer
+
+                self._renderer = GuiViewer(
+                    self.spec_unit, cfg.robot.units, period=self._period, **common
+                )
+            else:
+                view = overview_camera(self._frame_points, self.width / self.height, margin=0.6)
+                pixel = view.pixel_size(self.height) if self.camera == "overview" else 0.02
+                self._renderer = SceneRenderer(
+                    self.spec_unit,
+                    cfg.robot.units,
+                    grid=grid_spacing(pixel),
+                    pixel=pixel,
+                    **common,
+                )
         return self._renderer
 
+    @property
+    def viewer(self) -> Any:
+        """The ``human`` mode's :class:`~snake_bullet.render.viewer.GuiViewer` (its
+        window), or ``None`` before the first draw, after ``close()`` and in other modes."""
+        return self._renderer if self.render_mode == "human" else None
+
     def render(self) -> np.ndarray | None:
-        """An ``(height, width, 3)`` uint8 frame of the current state (``rgb_array``)."""
+        """``rgb_array``: an ``(height, width, 3)`` uint8 frame of the current state.
+        ``human``: draw it in the window (paced to ``speed`` × real time); ``None``."""
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "ReachEnv.render() called without a render_mode; "
-                'pass render_mode="rgb_array" to gymnasium.make'
+                'pass render_mode="rgb_array" (or "human") to gymnasium.make'
             )
             return None
         if self.task is None:
@@ -344,6 +384,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             pose, angles = measured
         else:
             pose, angles = self.task.pose, list(self.task.angles)
+        if self.render_mode == "human":
+            scene.show(pose, angles)
+            return None
         scene.set_pose(pose, angles)
         scene.add_trail_point((pose[0], pose[1]))
         segments = scene.segments(pose, angles)
@@ -355,8 +398,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         return scene.image(view)
 
     def close(self) -> None:
-        """Close the offscreen scene and the backend (saving the memo); idempotent.  A
-        later ``reset()`` opens them again."""
+        """Close the window or the offscreen scene and the backend (saving the memo);
+        idempotent.  A later ``reset()`` opens them again."""
         renderer, self._renderer = getattr(self, "_renderer", None), None
         task = getattr(self, "task", None)
         self.task = None  # type: ignore[assignment]
