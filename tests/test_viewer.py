@@ -1,4 +1,4 @@
-"""PyBullet's GUI window (``render_mode="human"``): screenshots under a
+"""PyBullet's GUI window (``render_mode="human"``, ``evaluate --gui``): screenshots under a
 display server show the snake's colours where the body is, the camera follows the head,
 and without a display everything fails with one line before any window.
 
@@ -7,16 +7,22 @@ Xvfb server that the ``gui_display`` fixture starts; they skip, with the reason,
 there is neither.  Each screenshot is an OpenGL render from the debug visualizer
 camera's own matrices (``GuiViewer.window_image``).
 
-Mutations tried: dropping ``resetDebugVisualizerCamera`` from ``GuiViewer.show`` fails
-``test_the_window_shows_the_snake_and_follows_the_head`` (the head leaves the centre);
-dropping the draw from ``ReachEnv.step`` fails ``test_human_mode_draws_every_step``
-(the body's pixels do not change); dropping ``wait()`` from ``show`` fails
-``test_human_mode_reopens_its_window_and_paces_its_draws`` (two steps at half real time
-take less than 2 s); dropping the display check from
-``ReachEnv.__init__`` fails ``test_without_a_display_everything_fails_in_one_line``
-(the env is refused only at its first draw); skipping the display check in ``connect_gui`` makes
-the subprocess of ``test_without_a_display_everything_fails_in_one_line`` die with
-PyBullet's "cannot connect to X server" and exit code 1.
+Mutations tried:
+
+- dropping ``resetDebugVisualizerCamera`` from ``GuiViewer.show`` fails
+  ``test_the_window_shows_the_snake_and_follows_the_head`` (the head leaves the centre),
+  and reversing the angles in ``GuiViewer.set_pose`` fails its comparison with
+  ``SceneRenderer``;
+- dropping the draw from ``ReachEnv.step`` fails ``test_human_mode_draws_every_step``
+  (the body's pixels do not change);
+- dropping ``wait()`` from ``show`` fails
+  ``test_human_mode_reopens_its_window_and_paces_its_draws`` (three steps at half real
+  time take less than 2 s);
+- dropping the display check from ``ReachEnv.__init__`` fails
+  ``test_without_a_display_everything_fails_in_one_line`` (the env is refused only at
+  its first draw); skipping the one in ``connect_gui`` makes that test's subprocess die
+  with PyBullet's "cannot connect to X server" and exit code 1; checking the run
+  directory before the display makes its ``evaluate --gui`` line name the run instead.
 """
 
 from __future__ import annotations
@@ -34,10 +40,16 @@ import pytest
 
 import snake_bullet  # noqa: F401  (registers the envs)
 from snake_bullet.errors import ConfigError
+from snake_bullet.render import viewer as viewer_module
 from snake_bullet.render.frames import SceneRenderer
 from snake_bullet.render.viewer import GuiViewer, step_period
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import bouncing_gait
+from training.cli import main
+from training.learner.config import load_config
+from training.learner.qtable import QTable
+from training.learner.trainer import Trainer
+from training.run import Run, watch
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "SnakeBullet/Reach-v0"
@@ -117,6 +129,21 @@ def test_without_a_display_everything_fails_in_one_line(tmp_path, display, reaso
         assert line.startswith("refused: no display for the PyBullet GUI window: ")
         assert reason in line
 
+    run_dir = tmp_path / "not-a-run"  # the display is checked first, before the run
+    run_dir.mkdir()
+    cli = subprocess.run(
+        [sys.executable, "-m", "training.cli", "evaluate", "--run", str(run_dir), "--gui"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert cli.returncode == 2
+    assert cli.stdout == ""
+    message = cli.stderr.strip().splitlines()
+    assert len(message) == 1 and "no display for the PyBullet GUI window" in message[0]
+
 
 def test_speed_and_period_are_checked():
     assert step_period(0.5, 1.0) == 0.5
@@ -193,12 +220,75 @@ def test_human_mode_reopens_its_window_and_paces_its_draws(gui_display, tmp_path
         env.close()
         env.reset(seed=0)  # a new window: PyBullet would refuse a second live one
         started = time.monotonic()
-        env.step(1)
-        env.step(1)
+        for action in (1, 1, 0):  # draws at or after started, started + 1 s, + 2 s
+            env.step(action)
         elapsed = time.monotonic() - started
         head, _ = _snake(env.unwrapped.viewer.window_image(), env.unwrapped.spec_unit)
         assert head.sum() >= 20
     finally:
         env.close()
-    # Half real time: a draw every second after the reset's (unpaced: about 0.1-0.5 s).
-    assert elapsed >= 2 * 1.0 - 0.05
+    # Half real time: a draw a second (unpaced, these three steps take about 0.1-0.7 s).
+    assert elapsed >= 2.0 - 1e-3
+
+
+# -- evaluate --gui ----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    cache = str(tmp_path_factory.mktemp("primitives"))
+    out = tmp_path_factory.mktemp("runs") / "run"
+    argv = ["train", "--units", "3", "--past", "2", "--trials", "60", "--out", str(out)]
+    assert main([*argv, "--cache-dir", cache]) == 0
+    return out, cache
+
+
+def test_watch_plays_the_greedy_rollout(small_run, monkeypatch):
+    """Without a window: a fake viewer records what ``watch`` shows and at what pace.
+    Mutation: playing ``poses[1:]`` (the start left out) fails the comparison."""
+    run, cache = small_run
+    shown: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
+    made: list[dict[str, object]] = []
+
+    class FakeViewer:
+        def __init__(self, spec: UnitSpec, units: int, **kwargs: object) -> None:
+            made.append({"units": units, **kwargs})
+
+        def show(self, pose, angles):
+            shown.append((tuple(pose), tuple(angles)))
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            made.append({"closed": True})
+
+    monkeypatch.setattr(viewer_module, "GuiViewer", FakeViewer)
+    monkeypatch.setattr(viewer_module, "require_display", lambda: None)
+    files = sorted(p.name for p in run.iterdir())
+    result = watch(run, speed=1000.0, cache_dir=cache)
+
+    config = load_config(run / "config.toml")
+    with Trainer(config, cache_dir=cache) as trainer:  # the same greedy rollout, by hand
+        Run.open_existing(run).load_checkpoint(trainer)
+        trainer.qtable = QTable.load(run / "qtable.npz", config.learning.qtable_budget_mb)
+        greedy = trainer.greedy_rollout()
+    assert shown == [
+        (tuple(p), tuple(s)) for p, s in zip(greedy["poses"], greedy["shapes"], strict=True)
+    ]
+    assert result == {
+        "outcome": greedy["outcome"],
+        "steps": greedy["steps"],
+        "final_distance_m": round(greedy["final_distance"], 4),
+    }
+    assert made[0]["units"] == 3 and made[0]["period"] == pytest.approx(0.5 / 1000.0)
+    assert made[-1] == {"closed": True}
+    assert sorted(p.name for p in run.iterdir()) == files  # nothing written into the run
+
+
+def test_evaluate_gui_in_the_window(gui_display, small_run, capsys):
+    run, cache = small_run
+    argv = ["evaluate", "--run", str(run), "--gui", "--speed", "1000", "--cache-dir", cache]
+    assert main(argv) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith("greedy policy: ") and "1000x real time" in out[0]
+    assert main([*argv, "--json"]) == 2  # --gui plays; it prints no JSON
+    assert "--gui: not with --json" in capsys.readouterr().err

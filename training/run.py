@@ -14,7 +14,7 @@ Every file goes through the atomic writer, so a ``kill -9`` at any moment
 leaves the last checkpoint intact; ``resume`` restarts from it and gives the
 same history as an uninterrupted run.
 
-Why one module of ~420 lines: the run directory's layout, its checkpoint writer and
+Why one module of ~530 lines: the run directory's layout, its checkpoint writer and
 the train/evaluate drivers share the same invariants (what a crash may leave, what a
 resume compares); ``evaluate --units M`` (transfer) already lives in
 :mod:`training.study.transfer`.
@@ -440,6 +440,21 @@ def check_train_feasible(
     return f"note: {worst} at worst{hint}"
 
 
+@contextmanager
+def _saved_policy(run: Run, config: TrainConfig, cache_dir: str | None) -> Iterator[Trainer]:
+    """A trainer holding ``run``'s checkpoint and Q-table, on ``config``'s backend."""
+    check_train_feasible(config, trials=1)  # one greedy rollout
+    with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(None)) as trainer:
+        run.load_checkpoint(trainer)
+        if (run.dir / "qtable.npz").is_file():
+            trainer.qtable = QTable.load(run.dir / "qtable.npz", config.learning.qtable_budget_mb)
+        yield trainer
+
+
+def _engine_config(run: Run, engine: str | None) -> TrainConfig:
+    return run.config if engine is None else run.config.replace(**{"physics.engine": engine})
+
+
 def evaluate(
     directory: str | Path,
     cache_dir: str | None = None,
@@ -449,17 +464,13 @@ def evaluate(
     """Reload a finished run's Q-table and rewrite its locomotion figure and summary
     (rolled out on ``engine`` when given, else on the run's own)."""
     run = Run.open_existing(directory)  # checks the run directory is writable, too
-    config = run.config if engine is None else run.config.replace(**{"physics.engine": engine})
+    config = _engine_config(run, engine)
     if gif is not None:
         try:  # before the rollout: the GIF is written last
             check_writable_file(gif)
         except OSError as exc:
             raise RunDirError(f"cannot write {str(gif)!r}: {exc.strerror or exc}") from None
-    check_train_feasible(config, trials=1)  # one greedy rollout
-    with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(None)) as trainer:
-        run.load_checkpoint(trainer)
-        if (run.dir / "qtable.npz").is_file():
-            trainer.qtable = QTable.load(run.dir / "qtable.npz", config.learning.qtable_budget_mb)
+    with _saved_policy(run, config, cache_dir) as trainer:
         greedy = trainer.greedy_rollout()  # once, for the figure, the summary and the GIF
         summary = run.write_evaluation(trainer, greedy=greedy)
         if gif is not None:
@@ -474,6 +485,37 @@ def evaluate(
         return summary
 
 
+def watch(
+    directory: str | Path,
+    *,
+    speed: float = 1.0,
+    cache_dir: str | None = None,
+    engine: str | None = None,
+) -> dict[str, Any]:
+    """Play a finished run's greedy rollout in PyBullet's GUI window at ``speed`` × real
+    time (one control step per ``control_dt / speed`` s), then close the window.
+
+    Writes nothing into the run.  Without a display it raises a one-line
+    ``ConfigError`` before loading anything.  Returns the greedy result as
+    ``summary.json`` has it (``outcome``, ``steps``, ``final_distance_m``).
+    """
+    from snake_bullet.render import viewer
+    from training.report.rendering import watch_rollout
+
+    viewer.step_period(1.0, speed)  # a bad speed, then no display: refused up front
+    viewer.require_display()
+    run = Run.open_existing(directory)
+    config = _engine_config(run, engine)
+    with _saved_policy(run, config, cache_dir) as trainer:
+        greedy = trainer.greedy_rollout()
+    watch_rollout(config, greedy["poses"], greedy["shapes"], speed=speed)
+    return {
+        "outcome": greedy["outcome"],
+        "steps": greedy["steps"],
+        "final_distance_m": round(greedy["final_distance"], 4),
+    }
+
+
 __all__ = [
     "SUCCESS",
     "Interrupted",
@@ -482,4 +524,5 @@ __all__ = [
     "evaluate",
     "prefill_cache",
     "train",
+    "watch",
 ]

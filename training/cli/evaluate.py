@@ -27,7 +27,8 @@ def add_parser(sub: Any) -> None:
             "locomotion figure and summary. With --units M and/or --stochastic: the run's "
             "head policy on a body of M units (default: its own), greedy plus, with "
             "--stochastic, --episodes Boltzmann trials; prints success and steps and "
-            "writes nothing into the run."
+            "writes nothing into the run. With --gui: the greedy rollout played in "
+            "PyBullet's GUI window at --speed times real time; writes nothing."
         ),
     )
     p.add_argument(
@@ -49,12 +50,26 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=0, help="stochastic trials' seed")
     p.add_argument("--json", action="store_true", help="transfer: print one JSON object")
     p.add_argument("--gif", type=writable_file, help="also write an animated GIF of the rollout")
+    p.add_argument(
+        "--gui",
+        action="store_true",
+        help="watch the greedy rollout in PyBullet's GUI window (needs a display), then exit; "
+        "writes nothing into the run",
+    )
+    p.add_argument(
+        "--speed",
+        type=positive_float,
+        default=1.0,
+        help="--gui: times real time (default 1: one control step per 0.5 s)",
+    )
     p.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
     add_engine_argument(p)
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.gui:
+        return _watch(args)
     if args.units is not None or args.stochastic:
         return _transfer(args)
     from training.run import evaluate
@@ -67,6 +82,25 @@ def _run(args: argparse.Namespace) -> int:
     )
     if args.gif:
         print(f"wrote {args.gif}")
+    return 0
+
+
+def _watch(args: argparse.Namespace) -> int:
+    from training.run import watch
+
+    for flag, given in (
+        ("--units", args.units is not None),
+        ("--stochastic", args.stochastic),
+        ("--gif", args.gif is not None),
+        ("--json", args.json),
+    ):
+        if given:
+            raise ConfigError(f"--gui: not with {flag} (it plays the run's own greedy rollout)")
+    greedy = watch(args.run, speed=args.speed, cache_dir=args.cache_dir, engine=args.engine)
+    print(
+        f"greedy policy: {greedy['outcome']} in {greedy['steps']} steps "
+        f"(final distance {greedy['final_distance_m']} m), watched at {args.speed:g}x real time"
+    )
     return 0
 
 
