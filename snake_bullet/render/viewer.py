@@ -286,8 +286,9 @@ class GuiViewer(SceneRenderer):
 
     def wait(self) -> None:
         """Sleep until ``period`` seconds have passed since the last :meth:`show` began
-        to draw.  (Software OpenGL, as under Xvfb, draws about 10-20 frames a second on
-        a busy machine, which bounds the rate whatever ``period`` says.)"""
+        to draw.  (A command to a GUI client can wait for the window's next frame: under
+        Xvfb's software OpenGL a draw takes about 40-250 ms on a busy machine, which
+        bounds the rate whatever ``period`` says.)"""
         if self._last_show is None or self.period == 0:
             return
         left = self._last_show + self.period - time.monotonic()
