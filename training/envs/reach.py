@@ -8,6 +8,7 @@ propagation of motion are those of the learner, bit for bit.
 from __future__ import annotations
 
 import math
+import operator
 import sys
 from typing import Any
 
@@ -19,11 +20,20 @@ from gymnasium.error import ResetNeeded
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.render.cameras import CAMERAS
+from snake_bullet.render.viewer import require_display, step_period
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index
 from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
 
 OBS_MODES = ("paper", "continuous")
+#: ``full``: every step's ``info`` has the state, distance, direction, pose, angles and
+#: steps besides the reward terms, the outcome and ``is_success``; ``minimal``: only
+#: ``is_success``, and the outcome and reward terms on the step that ends an episode,
+#: which a vector env copies cheaply (SB3's DummyVecEnv deep-copies every info).
+INFO_MODES = ("full", "minimal")
+#: Frame size (pixels) of ``rgb_array`` frames and of the ``human`` window.
+FRAME_SIZE = (240, 180)
+WINDOW_SIZE = (800, 600)
 #: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
 _NO_CAP = sys.maxsize
 
@@ -103,14 +113,24 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     | ``backend`` | "cached" | ``"cached"`` primitive memo or ``"full"`` PyBullet |
     | ``max_episode_steps`` | ``None`` | the env's own step cap (<= 100,000), or TimeLimit's |
     | ``obs_mode`` | "paper" | ``"paper"`` or ``"continuous"`` |
-    | ``render_mode`` | ``None`` | ``"rgb_array"``: TinyRenderer frames, no GUI or GPU |
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` (TinyRenderer, no GUI) or ``"human"`` (GUI) |
     | ``config`` | ``TrainConfig()`` | every other parameter (unit, physics, bins, rewards) |
     | ``cache_dir`` | user cache | where the primitive memo lives |
-    | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` |
-    | ``width``, ``height`` | 240, 180 | frame size in pixels (8 to 4096) |
+    | ``camera`` | "overview" | ``"overview"`` (start and goal) or ``"follow"`` (``rgb_array``) |
+    | ``width``, ``height`` | 240, 180 | pixels, 8 to 4096 (``human``: the window, 800 × 600) |
+    | ``info`` | "full" | or ``"minimal"``: ``is_success``, and terms and outcome at the end |
+    | ``speed`` | 1.0 | ``human``: × real time (1.0: a step per 0.5 s); ``inf`` never waits |
+
+    ## Rendering
+    ``render_mode="human"`` opens PyBullet's GUI window (a second, never-stepped
+    client: :class:`snake_bullet.render.viewer.GuiViewer`), draws the current body on
+    every ``reset`` and ``step``, and keeps the camera on the head; ``render()`` draws
+    too and returns ``None``.  Without a display the constructor raises a one-line
+    ``ConfigError``.  ``close()`` closes the window; ``reset()`` after ``close()``
+    opens what ``close()`` released again.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 2}  # noqa: RUF012
 
     def __init__(
         self,
@@ -125,11 +145,15 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         config: TrainConfig | None = None,
         cache_dir: str | None = None,
         camera: str = "overview",
-        width: int = 240,
-        height: int = 180,
+        width: int | None = None,
+        height: int | None = None,
+        info: str = "full",
+        speed: float = 1.0,
     ) -> None:
         if obs_mode not in OBS_MODES:
             raise ConfigError(expected("obs_mode", f"one of {OBS_MODES}", obs_mode))
+        if info not in INFO_MODES:
+            raise ConfigError(expected("info", f"one of {INFO_MODES}", info))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = tuple(self.metadata["render_modes"])
             raise ConfigError(expected("render_mode", f"None or one of {modes}", render_mode))
@@ -149,6 +173,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             )
         from snake_bullet.render.frames import check_frame_size
 
+        size = WINDOW_SIZE if render_mode == "human" else FRAME_SIZE
+        width = size[0] if width is None else width
+        height = size[1] if height is None else height
         check_frame_size(width, height)  # now, not at the first render()
         overrides: dict[str, Any] = {}
         for key, value in (
@@ -165,27 +192,24 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         #: TimeLimit wrapper's or ``max_episode_steps``'s.
         self.config = base.replace(**overrides) if overrides else base
         self.obs_mode, self.render_mode, self.camera = obs_mode, render_mode, camera
+        self.info_mode, self.speed = info, speed
         self.width, self.height = width, height
         self._max_steps = max_episode_steps
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.physics.control_dt}
+        self._period = step_period(self.config.physics.control_dt, speed)
+        if render_mode == "human":  # before anything is built: one line, never a crash
+            require_display()
 
         cfg = self.config
         self.spec_unit = cfg.robot.spec
         self.graph = make_graph(cfg)
         self.encoder = StateEncoder(cfg.encoding, len(cfg.task.actions_deg))
-        backend_impl = backend_for(cfg, self.graph, cache_dir)
-        try:
-            # The task never times out by itself: truncation is the wrapper's, or ours.
-            self.task = ReachTask(
-                cfg.fixed_task(), backend_impl, self.graph, self.encoder, max_steps=_NO_CAP
-            )
-        except BaseException:
-            backend_impl.close()
-            raise
+        self._cache_dir = cache_dir
+        self._open_task()
         self._renderer: Any = None
         self._needs_reset = True
 
-        n_actions = len(cfg.task.actions_deg)
+        n_actions = self._n_actions = len(cfg.task.actions_deg)
         self.action_space = spaces.Discrete(n_actions)
         enc = cfg.encoding
         if obs_mode == "paper":
@@ -199,14 +223,26 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             high = np.array([np.inf, 1.0, 1.0] + [limit] * n, dtype=np.float64)
             self.observation_space = spaces.Box(low, high, dtype=np.float64)
 
+    def _open_task(self) -> None:
+        """The task and its backend (again after :meth:`close`, which released them)."""
+        cfg = self.config
+        backend_impl = backend_for(cfg, self.graph, self._cache_dir)
+        try:
+            # The task never times out by itself: truncation is the wrapper's, or ours.
+            self.task = ReachTask(
+                cfg.fixed_task(), backend_impl, self.graph, self.encoder, max_steps=_NO_CAP
+            )
+        except BaseException:
+            backend_impl.close()
+            raise
+
     # -- observations -------------------------------------------------------------------
     def history_slots(self) -> list[int]:
         """The last ``p`` actions, newest first, as ``1 + index`` (0 = not taken yet)."""
         recent = self.encoder.history.recent(*self.task.history)
         return [a + 1 for a in recent] + [0] * (self.config.encoding.past - len(recent))
 
-    def _obs(self) -> np.ndarray:
-        distance, direction = self.task.observation()
+    def _obs(self, distance: float, direction: float) -> np.ndarray:
         if self.obs_mode == "paper":
             enc = self.encoder
             bins = [
@@ -219,38 +255,57 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         angles = [math.radians(a) for a in self.task.angles]
         return np.array([distance, math.sin(rad), math.cos(rad), *angles], dtype=np.float64)
 
-    def _info(self, terms: dict[str, float], outcome: int | None) -> dict[str, Any]:
-        distance, direction = self.task.observation()
-        return {
+    def _info(
+        self, terms: dict[str, float], outcome: int | None, distance: float, direction: float
+    ) -> dict[str, Any]:
+        """A new dict every step (vector envs add keys to it).  ``minimal``: only
+        ``is_success``, plus the outcome and the reward terms on a step that ends the
+        episode (on every other step the terms are all 0: each nonzero reward ends it)."""
+        success = outcome == SUCCESS
+        if self.info_mode == "minimal" and outcome is None:
+            return {"is_success": success}
+        info: dict[str, Any] = {
             "reward_goal": terms["goal"],
             "reward_direction": terms["direction"],
             "reward_joint": terms["joint"],
             "outcome": None if outcome is None else OUTCOMES[outcome],
-            "is_success": outcome == SUCCESS,
-            "state": self.task.state(),
-            "distance": distance,
-            "direction_deg": direction,
-            "pose": self.task.pose,
-            "angles": self.task.angles,
-            "steps": self.task.steps,
+            "is_success": success,
         }
+        if self.info_mode == "full":
+            info["state"] = self.task.state()
+            info["distance"] = distance
+            info["direction_deg"] = direction
+            info["pose"] = self.task.pose
+            info["angles"] = self.task.angles
+            info["steps"] = self.task.steps
+        return info
 
     # -- the Gymnasium API --------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        self.task.reset()
+        if self.task is None:  # closed: open what close() released
+            self._open_task()
+        else:
+            self.task.reset()
         self._needs_reset = False
         if self._renderer is not None:
             self._renderer.clear_trail()
+        if self.render_mode == "human":
+            self.render()
         zero = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
-        return self._obs(), self._info(zero, None)
+        distance, direction = self.task.observation()
+        return self._obs(distance, direction), self._info(zero, None, distance, direction)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise ResetNeeded("call reset() before step(), and again after an episode ends")
-        if not self.action_space.contains(action):
+        try:  # the common case (a Python or numpy integer) without Discrete.contains
+            index = operator.index(action)
+        except TypeError:
+            index = -1
+        if not 0 <= index < self._n_actions and not self.action_space.contains(action):
             raise ConfigError(expected("action", f"an element of {self.action_space}", action))
         result = self.task.step(int(action))
         terminated = result.outcome is not None
@@ -260,12 +315,15 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         outcome = TIMEOUT if truncated else result.outcome
         if terminated or truncated:
             self._needs_reset = True
+        if self.render_mode == "human":
+            self.render()
+        distance, direction = self.task.observation()
         return (
-            self._obs(),
+            self._obs(distance, direction),
             float(result.reward),
             terminated,
             truncated,
-            self._info(result.terms, outcome),
+            self._info(result.terms, outcome, distance, direction),
         )
 
     # -- rendering ----------------------------------------------------------------------
@@ -286,29 +344,48 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             )
             self._frame_points = [p for seg in start for p in seg]
             self._frame_points += goal_points(cfg.task.goal, r)
-            view = overview_camera(self._frame_points, self.width / self.height, margin=0.6)
-            pixel = view.pixel_size(self.height) if self.camera == "overview" else 0.02
-            self._renderer = SceneRenderer(
-                self.spec_unit,
-                cfg.robot.units,
-                goal=cfg.task.goal,
-                goal_radius=r,
-                width=self.width,
-                height=self.height,
-                area=area_around(self._frame_points, 3.0),
-                grid=grid_spacing(pixel),
-                pixel=pixel,
-            )
+            common: dict[str, Any] = {
+                "goal": cfg.task.goal,
+                "goal_radius": r,
+                "width": self.width,
+                "height": self.height,
+                "area": area_around(self._frame_points, 3.0),
+            }
+            if self.render_mode == "human":
+                from snake_bullet.render.viewer import GuiViewer
+
+                self._renderer = GuiViewer(
+                    self.spec_unit, cfg.robot.units, period=self._period, **common
+                )
+            else:
+                view = overview_camera(self._frame_points, self.width / self.height, margin=0.6)
+                pixel = view.pixel_size(self.height) if self.camera == "overview" else 0.02
+                self._renderer = SceneRenderer(
+                    self.spec_unit,
+                    cfg.robot.units,
+                    grid=grid_spacing(pixel),
+                    pixel=pixel,
+                    **common,
+                )
         return self._renderer
 
+    @property
+    def viewer(self) -> Any:
+        """The ``human`` mode's :class:`~snake_bullet.render.viewer.GuiViewer` (its
+        window), or ``None`` before the first draw, after ``close()`` and in other modes."""
+        return self._renderer if self.render_mode == "human" else None
+
     def render(self) -> np.ndarray | None:
-        """An ``(height, width, 3)`` uint8 frame of the current state (``rgb_array``)."""
+        """``rgb_array``: an ``(height, width, 3)`` uint8 frame of the current state.
+        ``human``: draw it in the window (paced to ``speed`` × real time); ``None``."""
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "ReachEnv.render() called without a render_mode; "
-                'pass render_mode="rgb_array" to gymnasium.make'
+                'pass render_mode="rgb_array" (or "human") to gymnasium.make'
             )
             return None
+        if self.task is None:
+            raise ResetNeeded("this env is closed: call reset() before render()")
         from snake_bullet.render.cameras import follow_camera, overview_camera
 
         scene = self._scene()
@@ -317,6 +394,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             pose, angles = measured
         else:
             pose, angles = self.task.pose, list(self.task.angles)
+        if self.render_mode == "human":
+            scene.show(pose, angles)
+            return None
         scene.set_pose(pose, angles)
         scene.add_trail_point((pose[0], pose[1]))
         segments = scene.segments(pose, angles)
@@ -328,11 +408,16 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         return scene.image(view)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        """Close the window or the offscreen scene and the backend (saving the memo);
+        idempotent.  A later ``reset()`` opens them again."""
+        renderer, self._renderer = getattr(self, "_renderer", None), None
         task = getattr(self, "task", None)
-        if task is not None:
-            task.backend.close()
-            self.task = None  # type: ignore[assignment]
+        self.task = None  # type: ignore[assignment]
+        self._needs_reset = True
+        try:
+            if renderer is not None:
+                renderer.close()
+        finally:
+            if task is not None:
+                task.backend.close()
         super().close()
