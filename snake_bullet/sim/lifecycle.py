@@ -1,4 +1,4 @@
-"""What every engine's world shares: closing on ``with`` exit and checking a reset.
+"""What every engine's world shares: its inputs, closing on ``with`` exit, a reset check.
 
 Each engine owns a different resource (a PyBullet client, a MuJoCo model, a state
 array), but a user meets one contract: ``close()`` is idempotent, ``with`` closes, and a
@@ -14,7 +14,9 @@ from typing import Self
 
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose
+from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.config import PhysicsConfig
 
 
 class ClosesOnExit:
@@ -33,6 +35,18 @@ class ClosesOnExit:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def world_inputs(
+    units: object, spec: UnitSpec | None, physics: PhysicsConfig | None
+) -> tuple[int, UnitSpec, PhysicsConfig]:
+    """An engine's constructor arguments: the unit count validated, the default unit and
+    physics where none is given."""
+    return (
+        validate_units(units),
+        spec if spec is not None else UnitSpec(),
+        physics if physics is not None else PhysicsConfig(),
+    )
 
 
 def checked_reset(

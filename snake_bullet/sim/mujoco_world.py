@@ -74,7 +74,7 @@ from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset
+from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset, world_inputs
 from snake_bullet.sim.trajectory import cosine_profile
 
 #: Servo velocity gain (N·m·s/rad).  kv·dt ≫ any joint's effective inertia, so the joint
@@ -309,9 +309,7 @@ class MujocoWorld(ClosesOnExit):
         kv: float | None = None,
         integrator: str | None = None,
     ) -> None:
-        self.units = validate_units(units)
-        self.spec = spec if spec is not None else UnitSpec()
-        self.physics = physics if physics is not None else PhysicsConfig()
+        self.units, self.spec, self.physics = world_inputs(units, spec, physics)
         p = self.physics
         if p.friction != "coulomb":
             raise ConfigError(

@@ -45,11 +45,10 @@ from numba import njit
 
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose, relative
-from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset
+from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset, world_inputs
 from snake_bullet.sim.trajectory import cosine_profile
 
 #: ``(dx, dy, dyaw, residual speed m/s, drift m, turn rad)``, as a cached primitive.
@@ -65,6 +64,16 @@ _S = 6
 
 def state_size(units: int) -> int:
     return _S + 2 * units + 2 * (units + 1)
+
+
+@njit(cache=True)
+def _scratch(n1):
+    """The per-link work arrays of :func:`_kinematics`: cos, sin, relative rate, COM
+    offset (x, y) and joint-driven velocity (x, y)."""
+    return (
+        np.empty(n1), np.empty(n1), np.empty(n1), np.empty(n1),
+        np.empty(n1), np.empty(n1), np.empty(n1),
+    )  # fmt: skip
 
 
 @njit(cache=True)
@@ -129,13 +138,7 @@ def _advance(
     n = start.shape[0]
     n1 = n + 1
     half = 0.5 * length
-    c = np.empty(n1)
-    s = np.empty(n1)
-    rel = np.empty(n1)
-    dx = np.empty(n1)
-    dy = np.empty(n1)
-    wx = np.empty(n1)
-    wy = np.empty(n1)
+    c, s, rel, dx, dy, wx, wy = _scratch(n1)
     th_new = np.empty(n)
     thd_new = np.empty(n)
     total = 0.0
@@ -297,13 +300,7 @@ def _place(state, x, y, yaw, shape):
 @njit(cache=True)
 def _max_link_speed(state, n, length):
     n1 = n + 1
-    c = np.empty(n1)
-    s = np.empty(n1)
-    rel = np.empty(n1)
-    dx = np.empty(n1)
-    dy = np.empty(n1)
-    wx = np.empty(n1)
-    wy = np.empty(n1)
+    c, s, rel, dx, dy, wx, wy = _scratch(n1)
     th = state[_S : _S + n]
     thd = state[_S + n : _S + 2 * n]
     _kinematics(state[2], th, thd, 0.5 * length, length, c, s, rel, dx, dy, wx, wy)
@@ -434,9 +431,7 @@ class ReducedWorld(ClosesOnExit):
         lagged_frames: bool = True,
         inertia: str = "bullet",
     ) -> None:
-        self.units = validate_units(units)
-        self.spec = spec if spec is not None else UnitSpec()
-        self.physics = physics if physics is not None else PhysicsConfig()
+        self.units, self.spec, self.physics = world_inputs(units, spec, physics)
         self._p = _Params(
             self.units, self.spec, self.physics, damping, integrator, lagged_frames, inertia
         )
@@ -543,9 +538,7 @@ def simulate(
     """One primitive, ``(dx, dy, dyaw, residual speed, drift, turn)``, as
     :func:`snake_bullet.cache.primitive.simulate_primitive` gives it for
     ``ReducedWorld(units, spec, physics)``, in one compiled call."""
-    units = validate_units(units)
-    spec = spec if spec is not None else UnitSpec()
-    physics = physics if physics is not None else PhysicsConfig()
+    units, spec, physics = world_inputs(units, spec, physics)
     key = (units, spec, physics, damping, integrator, lagged_frames, inertia)
     params = _PARAMS.get(key)
     if params is None:

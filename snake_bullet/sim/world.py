@@ -18,12 +18,12 @@ from pathlib import Path
 
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose
-from snake_bullet.robot.generator import urdf_text, validate_units
+from snake_bullet.robot.generator import urdf_text
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.client import ClientOwner, connect_direct, pybullet, quiet_stdout
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.friction import make_friction
-from snake_bullet.sim.lifecycle import checked_reset
+from snake_bullet.sim.lifecycle import checked_reset, world_inputs
 from snake_bullet.sim.trajectory import cosine_profile
 
 
@@ -43,9 +43,7 @@ class World(ClientOwner):
         pose: Pose = (0.0, 0.0, 0.0),
         shape_deg: Sequence[float] | None = None,
     ) -> None:
-        self.units = validate_units(units)
-        self.spec = spec if spec is not None else UnitSpec()
-        self.physics = physics if physics is not None else PhysicsConfig()
+        self.units, self.spec, self.physics = world_inputs(units, spec, physics)
         self._client = connect_direct()
         try:
             self._build()
