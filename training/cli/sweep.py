@@ -18,6 +18,10 @@ from training.cli._types import (
     writable_directory,
 )
 
+#: ``training.study.budget.KINDS`` (not imported here: ``--help`` stays light; a test
+#: checks the two agree).
+BUDGET_KINDS = ("fixed", "plateau")
+
 
 def add_parser(subparsers: Any) -> None:
     parser = subparsers.add_parser(
@@ -37,7 +41,8 @@ def add_parser(subparsers: Any) -> None:
         "--past",
         type=_past_values,
         default=list(range(11)),
-        help="p values, e.g. 0..10, or 'study': 0..N+1 for N <= 11, else 0, N//2, N-4..N+1",
+        help="p values, e.g. 0..10; or 'study': 0..N+1 for N <= 11, else 0, N//2, N-4..N+1; "
+        "or 'matched': N//2..N+1",
     )
     parser.add_argument(
         "--encodings",
@@ -61,7 +66,22 @@ def add_parser(subparsers: Any) -> None:
         "--seeds", type=seed_count, default=5, help="seeds per cell: 0..SEEDS-1 (default 5)"
     )
     parser.add_argument(
-        "--trials", type=trial_count, help="trials per cell (default: the config's)"
+        "--trials",
+        type=trial_count,
+        help="trials per cell; its cap under --budget plateau (default: the config's)",
+    )
+    parser.add_argument(
+        "--budget",
+        choices=BUDGET_KINDS,
+        default="fixed",
+        help="fixed: every cell runs --trials; plateau: a cell stops once its success has "
+        "settled (docs/sweeps.md), at the latest at --trials, and its row says which",
+    )
+    parser.add_argument(
+        "--min-trials",
+        type=trial_count,
+        default=None,
+        help="plateau: trials every cell runs before it may stop (default 20000, >= 5000)",
     )
     parser.add_argument("--jobs", type=worker_count, help="worker processes (default: all cores)")
     parser.add_argument(
@@ -90,7 +110,8 @@ def add_parser(subparsers: Any) -> None:
 
 
 def _past_values(text: str) -> list[int] | str:
-    return "study" if text.strip() == "study" else int_range(text)
+    name = text.strip()
+    return name if name in ("study", "matched") else int_range(text)
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -101,11 +122,13 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from snake_bullet.cache.cost import describe_seconds
     from snake_bullet.cache.fill_ray import check_ray_address
     from training.learner.config import load_config
     from training.report.sweep_results import summary_markdown
+    from training.study.budget import BudgetRule
     from training.study.sweep import Sweep, import_ray
-    from training.study.sweep_cells import ALIASING_EPISODES, plan_cells, study_pasts
+    from training.study.sweep_cells import ALIASING_EPISODES, PAST_GRIDS, plan_cells
 
     if args.executor == "ray":
         check_ray_address(args.address)  # a cluster that is not there, before any work
@@ -116,7 +139,13 @@ def _run(args: argparse.Namespace) -> int:
         )
     config = with_engine(load_config(args.config), args.engine)
     trials = args.trials if args.trials is not None else config.learning.trials
-    pasts = study_pasts if args.past == "study" else args.past
+    pasts = PAST_GRIDS[args.past] if isinstance(args.past, str) else args.past
+    if args.min_trials is not None and args.budget != "plateau":
+        print("snake-bullet sweep: error: --min-trials needs --budget plateau", file=sys.stderr)
+        return 2
+    budget = BudgetRule(
+        args.budget, **({} if args.min_trials is None else {"min_trials": args.min_trials})
+    )
     cells = plan_cells(args.units, pasts, range(args.seeds), trials, args.encodings, args.goals)
     sweep = Sweep(
         args.out,
@@ -127,12 +156,15 @@ def _run(args: argparse.Namespace) -> int:
         executor=args.executor,
         address=args.address,
         aliasing_episodes=args.aliasing_episodes or ALIASING_EPISODES,
+        budget=budget,
     )
     est = sweep.estimate
     print(
-        f"snake-bullet sweep: {est['cells']} cells, at most {est['max_agent_steps']:.3g} agent "
-        f"steps; a cold cache would simulate about {est['cold_fill_cpu_hours']:.2g} CPU-hours "
-        "of primitives",
+        f"snake-bullet sweep: {est['cells']} cells, budget {budget.describe()}; about "
+        f"{est['expected_agent_steps']:.3g} agent steps expected "
+        f"({describe_seconds(est['expected_learning_s'])} of learning), at most "
+        f"{est['max_agent_steps']:.3g}; a cold cache would simulate about "
+        f"{est['cold_fill_cpu_hours']:.2g} CPU-hours of primitives",
         file=sys.stderr,
     )
     start = time.perf_counter()

@@ -93,9 +93,11 @@ class Trainer:
         trials: int | None = None,
         on_chunk: Callable[[Trainer, int], None] | None = None,
         chunk: int | None = None,
+        until: Callable[[History], bool] | None = None,
     ) -> Trainer:
         """Run up to ``trials`` in total (default: the config's), calling ``on_chunk``
-        after every ``chunk`` trials (checkpoints, progress bars)."""
+        after every ``chunk`` trials (checkpoints, progress bars); ``until(history)``, asked
+        after every chunk too, ends the run early (a sweep's plateau rule)."""
         total = self.config.learning.trials if trials is None else trials
         step = chunk or self.config.learning.checkpoint_every
         while len(self.history) < total and not self.stop_requested:
@@ -103,6 +105,8 @@ class Trainer:
             self.run_trials(n)
             if on_chunk is not None and not self.stop_requested:
                 on_chunk(self, n)
+            if until is not None and until(self.history):
+                break
         return self
 
     def run_trials(self, count: int) -> None:

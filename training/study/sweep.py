@@ -36,6 +36,7 @@ from snake_bullet.errors import ConfigError, RunDirError, expected
 from snake_bullet.storage import atomic_write_text, check_writable_dir
 from training.learner.config import TrainConfig, diff_configs
 from training.report.sweep_results import BASE_COLUMNS, results_csv
+from training.study.budget import BudgetRule
 from training.study.sweep_cells import (
     ALIASING_EPISODES,
     CELL_KEYS,
@@ -73,6 +74,7 @@ class Sweep:
         progress: bool = True,
         notify: Callable[[str], None] = _stderr,
         aliasing_episodes: int = ALIASING_EPISODES,
+        budget: BudgetRule | None = None,
     ) -> None:
         if executor not in EXECUTORS:
             raise ConfigError(expected("executor", f"one of {EXECUTORS}", executor))
@@ -93,8 +95,9 @@ class Sweep:
         for units in sorted({c.units for c in cells}):  # the cache's own limits first
             trials = max(c.trials for c in cells if c.units == units)
             check_train_feasible(config.replace(**{"robot.units": units}), jobs, trials=trials)
+        self.budget = budget if budget is not None else BudgetRule()
         # Validates every cell and refuses a grid that cannot run, before anything runs.
-        self.estimate = check_grid(config, cells, jobs or os.cpu_count() or 1)
+        self.estimate = check_grid(config, cells, jobs or os.cpu_count() or 1, self.budget)
         self.aliasing_episodes = aliasing_episodes
         self.out = Path(out_dir)
         try:  # now, not after the cache pre-fill and the first cells
@@ -141,6 +144,16 @@ class Sweep:
                     f"{self.out} holds a sweep with a different config (differs in "
                     f"{', '.join(keys) or 'format'}); use another --out or the same --config"
                 )
+            try:
+                held = BudgetRule.from_dict(manifest.get("budget"))
+            except ConfigError as exc:
+                raise RunDirError(f"{self.manifest_path}: unreadable budget rule ({exc})") from None
+            if held != self.budget:
+                raise RunDirError(
+                    f"{self.out} holds a sweep run under the budget rule {held.describe()}; "
+                    f"this call asks for {self.budget.describe()}; a sweep never mixes two "
+                    "rules: use another --out or the same --budget"
+                )
             return
         manifest = {
             "format": FORMAT,
@@ -148,6 +161,7 @@ class Sweep:
             "base_digest": self.digest,
             "cell_keys": list(CELL_KEYS),
             "base_config": self.base,
+            "budget": self.budget.to_dict(),
         }
         atomic_write_text(self.manifest_path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
 
@@ -237,18 +251,19 @@ class Sweep:
         names = {c.name for c in self.cells}
         return [r["row"] for name, r in sorted(records.items()) if name in names]
 
+    def _task(self, cell: Cell) -> tuple[dict[str, Any], Cell, str | None, int, dict[str, Any]]:
+        return (self.base, cell, self.cache_dir, self.aliasing_episodes, self.budget.to_dict())
+
     def _run_local(self, todo: list[Cell], done: Callable[..., None]) -> None:
         if self.jobs == 1:
             for cell in todo:
-                _, record, error = run_cell_caught(
-                    (self.base, cell, self.cache_dir, self.aliasing_episodes)
-                )
+                _, record, error = run_cell_caught(self._task(cell))
                 done(record, cell, error)
             return
         import multiprocessing
 
         context = multiprocessing.get_context("spawn")
-        tasks = [(self.base, cell, self.cache_dir, self.aliasing_episodes) for cell in todo]
+        tasks = [self._task(cell) for cell in todo]
         # Leaving the block terminates the workers at once, so an interrupted sweep
         # stops now instead of finishing (and then discarding) the running cells.
         with context.Pool(min(self.jobs, len(todo)), initializer=quiet_worker) as pool:
@@ -272,7 +287,12 @@ class Sweep:
             task = ray.remote(num_cpus=1)(run_cell)
             refs = {
                 task.remote(
-                    self.base, c, self.cache_dir, shipped[c.units], self.aliasing_episodes
+                    self.base,
+                    c,
+                    self.cache_dir,
+                    shipped[c.units],
+                    self.aliasing_episodes,
+                    self.budget.to_dict(),
                 ): c
                 for c in todo
             }

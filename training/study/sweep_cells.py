@@ -25,6 +25,7 @@ from training.learner.config import TrainConfig
 from training.learner.metrics import history_metrics, outcome_counts, success_curve
 from training.learner.task import OUTCOMES, SUCCESS
 from training.study.axes import apply_axes, check_axis
+from training.study.budget import BudgetRule, settle_columns
 from training.study.sweep_cost import check_cell_count
 
 #: Per-cell keys; everything else in the config is shared by the whole sweep.
@@ -63,6 +64,16 @@ def study_pasts(units: int) -> list[int]:
     if units <= 11:
         return list(range(units + 2))
     return sorted({0, units // 2, *range(units - 4, units + 2)})
+
+
+def matched_pasts(units: int) -> list[int]:
+    """The budget-matched study's p grid (``--past matched``): every p from N//2 to N+1,
+    which holds the threshold p = N-1 with two p on either side of it."""
+    return list(range(units // 2, units + 2))
+
+
+#: ``--past`` grid names: p as a function of N.
+PAST_GRIDS = {"study": study_pasts, "matched": matched_pasts}
 
 
 def plan_cells(
@@ -150,11 +161,14 @@ def run_cell(
     cache_dir: str | None = None,
     primitives: bytes | None = None,
     aliasing_episodes: int = ALIASING_EPISODES,
+    budget: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Train one cell and return its record (``row`` for results.csv plus details).
 
     ``base`` is :func:`base_mapping` of the sweep config (a plain mapping, so the
-    call pickles cheaply to worker processes and Ray tasks).  After training, the final
+    call pickles cheaply to worker processes and Ray tasks).  ``budget`` is the sweep's
+    :class:`~training.study.budget.BudgetRule` as a mapping (default: fixed); under
+    ``plateau`` the cell's trial count is its cap.  After training, the final
     table's visited aliasing is measured over ``aliasing_episodes`` Boltzmann trials
     (:mod:`training.study.aliasing`).
     """
@@ -163,10 +177,15 @@ def run_cell(
 
     start = time.perf_counter()
     config = cell.config(base_config(base))
+    rule = BudgetRule.from_dict(budget)
     if primitives is not None and config.backend == "cached":
         _ensure_primitives(config, cache_dir, primitives)
     with Trainer(config, cache_dir=cache_dir, progress=False) as trainer:
-        trainer.learn()
+        if rule.kind == "plateau":
+            watch = rule.watch()
+            trainer.learn(chunk=rule.check_every, until=lambda h: watch.settled(h.outcome))
+        else:
+            trainer.learn()
         greedy = trainer.greedy_rollout()
         history = trainer.history
         states_visited = trainer.qtable.visited_states()
@@ -199,6 +218,7 @@ def run_cell(
         "visited_observations": aliasing["visited_observations"],
         "aliased_visited": aliasing["aliased_visited"],
         "aliasing_rate": aliasing["aliasing_rate"],
+        **settle_columns(rule, history.outcome),
     }
     return {
         "cell": asdict(cell),
@@ -226,11 +246,12 @@ def quiet_worker() -> None:
 
 
 def run_cell_caught(
-    task: tuple[dict[str, Any], Cell, str | None, int],
+    task: tuple[dict[str, Any], Cell, str | None, int, dict[str, Any] | None],
 ) -> tuple[Cell, dict[str, Any] | None, Exception | None]:
     """:func:`run_cell` for a pool worker: an error comes back instead of ending the sweep."""
-    base, cell, cache_dir, episodes = task
+    base, cell, cache_dir, episodes, budget = task
     try:
-        return cell, run_cell(base, cell, cache_dir, aliasing_episodes=episodes), None
+        record = run_cell(base, cell, cache_dir, aliasing_episodes=episodes, budget=budget)
+        return cell, record, None
     except Exception as exc:
         return cell, None, exc

@@ -14,7 +14,11 @@ Checked before any cell, pre-fill or file (cheap checks before expensive work):
   fits ``learning.qtable_budget_mb``, else sparse and bounded by one entry per agent
   step -- times the parallel jobs must fit this machine's memory;
 * **steps**: the worst case (every trial runs to its cap) is reported, and refused above
-  :data:`MAX_AGENT_STEPS`.
+  :data:`MAX_AGENT_STEPS`;
+* **learning time**: the expected agent steps (each cell's predicted trials under the
+  sweep's budget rule, :meth:`~training.study.budget.BudgetRule.predicted_trials`, at
+  :data:`STEPS_PER_TRIAL`) at :data:`KERNEL_STEPS_PER_S` per job, refused above
+  :data:`MAX_LEARN_HOURS`; the worst case (every cell to its cap) is reported beside it.
 """
 
 from __future__ import annotations
@@ -30,12 +34,20 @@ from snake_bullet.propagation import reachable_pair_count
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
 from training.learner.task import should_prefill
+from training.study.budget import BudgetRule
 
 MAX_CELLS = 100_000
 #: A grid whose worst-case physics takes longer than this (wall hours over its jobs) is
 #: refused, as a training run's is (``training.run.MAX_ON_DEMAND_HOURS``).
 MAX_FILL_HOURS = 10.0
 MAX_AGENT_STEPS = 10**12
+#: Expected learning longer than this (wall hours over the jobs) is refused.
+MAX_LEARN_HOURS = 10.0
+#: Mean agent steps per trial of the paper run (4,778,298 steps in 20,000 trials).
+STEPS_PER_TRIAL = 239
+#: The compiled loop's agent steps per second on one quiet core, rounded down
+#: (2.6-4.0 M measured, docs/speed.md): the estimate should not promise too much.
+KERNEL_STEPS_PER_S = 2.0e6
 #: Bytes per sparse Q entry (dict slot, int key, float value), as ``QTable.memory_bytes``.
 SPARSE_ENTRY_BYTES = 100
 
@@ -65,6 +77,12 @@ def qtable_bytes(config: TrainConfig) -> int:
     return min(dense, steps * SPARSE_ENTRY_BYTES)
 
 
+def _encoding_name(config: TrainConfig) -> str:
+    """``paper`` for the paper's head-angle bins (6 regions), else ``exact``: the law of
+    :meth:`BudgetRule.predicted_trials` shifts by one p between them."""
+    return "paper" if config.encoding.angle_regions <= 6 else "exact"
+
+
 def _memory_bytes() -> int | None:
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
@@ -72,9 +90,12 @@ def _memory_bytes() -> int | None:
         return None
 
 
-def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str, Any]:
+def check_grid(
+    base: TrainConfig, cells: Sequence[_Cell], jobs: int, budget: BudgetRule | None = None
+) -> dict[str, Any]:
     """Estimate the grid's cost; raise a one-line :class:`ConfigError` if it cannot run."""
     check_cell_count(len(cells))
+    budget = budget if budget is not None else BudgetRule()
     configs = [cell.config(base) for cell in cells]
     primitives: dict[int, int | None] = {}
     for units in sorted({c.robot.units for c in configs if c.backend == "cached"}):
@@ -117,10 +138,25 @@ def check_grid(base: TrainConfig, cells: Sequence[_Cell], jobs: int) -> dict[str
             f"sweep grid: up to {steps:.2g} agent steps (trials x step cap over "
             f"{len(cells):,} cells), more than {MAX_AGENT_STEPS:.0e}; use fewer cells or trials"
         )
+    expected_steps = sum(
+        budget.predicted_trials(c.encoding.past, _encoding_name(c), c.learning.trials)
+        * min(STEPS_PER_TRIAL, c.task.max_steps)
+        for c in configs
+    )
+    learn_s = expected_steps / KERNEL_STEPS_PER_S / min(jobs, len(cells))
+    if learn_s > MAX_LEARN_HOURS * 3600:
+        raise ConfigError(
+            f"sweep grid: about {expected_steps:.3g} agent steps expected under the "
+            f"{budget.kind} budget rule, {describe_seconds(learn_s)} of learning with "
+            f"{min(jobs, len(cells))} job(s), over the {MAX_LEARN_HOURS:g} h limit; use fewer "
+            "cells, a lower cap (--trials) or more jobs (--executor ray)"
+        )
     fill = sum(
         estimated_seconds(p, n, 1, base.physics) for n, p in primitives.items() if p is not None
     )
     return {
+        "expected_agent_steps": expected_steps,
+        "expected_learning_s": learn_s,
         "cells": len(cells),
         "max_agent_steps": steps,
         "primitives_per_n": primitives,
