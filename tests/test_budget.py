@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from fakes import learner_config, steering_trainer
+
 from snake_bullet.errors import ConfigError, RunDirError
 from training.cli import main
 from training.cli.sweep import BUDGET_KINDS
@@ -36,7 +36,7 @@ def test_the_watch_finds_trial_to_90_as_the_metrics_do(seed: int) -> None:
     wins = rng.random(12_000) < p
     outcome = _history(wins)
     watch = PLATEAU.watch()
-    for end in sorted(rng.choice(np.arange(1, 12_000), 30, replace=False)) + [12_000]:
+    for end in [*sorted(rng.choice(np.arange(1, 12_000), 30, replace=False)), 12_000]:
         watch.settled(outcome[:end])
     assert watch.t90 == first_reaching(wins, WINDOW, 0.9)
     assert watch.t90 is not None  # the history does reach 90%
