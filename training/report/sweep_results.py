@@ -103,7 +103,7 @@ def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
             raise CorruptFileError(expected(f"{source} columns", ", ".join(COLUMNS), missing))
         rows = [{k: _parse(v) for k, v in row.items()} for row in reader]
     for row in rows:
-        for column in STUDY_COLUMNS:
+        for column in STUDY_COLUMNS + BUDGET_COLUMNS:
             row.setdefault(column, None)
         row["encoding"], row["goal"] = row["encoding"] or "", row["goal"] or ""
     return rows
