@@ -22,9 +22,9 @@ from numba import njit
 
 from snake_bullet.errors import ConfigError
 from training.learner.config import load_config
-from training.learner.encoding import StateEncoder
+from training.learner.encoding import StateEncoder, bin_index
 from training.learner.hypot import hypot, hypot_port
-from training.learner.kernel import CompiledLoop, _hypot
+from training.learner.kernel import CompiledLoop, _distance_region, _hypot, _mod360, distance_keys
 from training.learner.task import PENALTY_DIRECTION, ReachTask
 from training.learner.trainer import Trainer
 
@@ -130,6 +130,72 @@ def test_the_other_float_functions_match_python():
     ]
     for row, ref in zip(got, expected, strict=True):
         assert np.array_equal(_bits(row), _bits(ref))
+
+
+@njit(cache=True)
+def _mod360_many(v: np.ndarray) -> np.ndarray:
+    out = np.empty(v.size)
+    for i in range(v.size):
+        out[i] = _mod360(v[i])
+    return out
+
+
+def test_the_kernels_mod_360_is_pythons():
+    """``_mod360`` skips ``fmod`` below 360 in magnitude: the same bits as ``v % 360.0``.
+
+    Mutation: ``return 0.0 if v == 0.0 else v`` as ``return v`` fails (-0.0).
+    """
+    rng = np.random.default_rng(6)
+    edge = [0.0, -0.0, 360.0, -360.0, 359.99999999999994, -359.99999999999994, -1e-20, 1e-300]
+    edge += [180.0, -180.0, 720.0, -1e300, math.inf, -math.inf, math.nan, 5e-324, -5e-324]
+    v = np.concatenate([edge, rng.uniform(-400, 400, 200_000), rng.uniform(-1e5, 1e5, 10_000)])
+    assert np.array_equal(_bits(_mod360_many(v)), _bits([x % 360.0 for x in v.tolist()]))
+
+
+@njit(cache=True)
+def _region_many(x, y, edges, keys, bands, goal_r):
+    out = np.empty((2, x.size), dtype=np.int64)
+    for i in range(x.size):
+        out[0, i], reached = _distance_region(x[i], y[i], edges, keys, bands, goal_r, goal_r**2)
+        out[1, i] = reached
+    return out
+
+
+def _near_edges(edges, radius, seed):
+    """Offsets at distances within a few ulps of every edge and of the radius, at random
+    headings, and a spread of ordinary, tiny, huge and non-finite ones."""
+    rng = np.random.default_rng(seed)
+    radii = [c for c in (*edges, radius) if c > 0]
+    r = np.concatenate(
+        [
+            np.array(radii)[rng.integers(0, len(radii), 200_000)]
+            * (1 + rng.integers(-8, 9, 200_000) * 2.0**-53),
+            rng.uniform(0, 4, 100_000),
+            10.0 ** rng.uniform(-200, 200, 10_000),
+        ]
+    )
+    t = rng.uniform(-math.pi, math.pi, r.size)
+    x, y = r * np.cos(t), r * np.sin(t)
+    x[:6], y[:6] = [0.0, -0.0, math.nan, math.inf, 1e-310, 3e155], [0.0, 0.0, 1.0, 1.0, 0.0, 3e155]
+    return x, y
+
+
+@pytest.mark.parametrize(
+    ("edges", "radius"),
+    [((0.0, 0.5, 1.0, 1.5, 2.0, 2.5), 0.5), ((-1.0, 0.0, 0.3, 0.7), 0.3), ((0.1, 1e160), 0.2)],
+)
+def test_the_distance_region_is_the_exact_hypots(edges, radius):
+    """The squared-distance shortcut gives the bin and the goal test of CPython's
+    ``math.hypot`` on offsets within ulps of every edge and of the radius.
+
+    Mutation: ``BAND`` narrowed to ``2.0**-52`` (one ulp) fails.
+    """
+    x, y = _near_edges(edges, radius, seed=7)
+    keys, bands = distance_keys(edges, radius)
+    got = _region_many(x, y, np.array(edges), keys, bands, radius)
+    dist = [math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist(), strict=True)]
+    assert got[0].tolist() == [bin_index(edges, d) for d in dist]
+    assert got[1].tolist() == [int(d <= radius) for d in dist]
 
 
 # -- the kernel against the readable loop ------------------------------------------------------

@@ -8,6 +8,10 @@ node's head-angle bin, the encoder's edges and the Q-table's own storage.  It
 computes the same floats in the same order (no fastmath; the goal distance is
 :func:`training.learner.hypot.hypot_port`, CPython 3.11's ``math.hypot``), so it gives
 the readable path's history and Q-table bit for bit (``tests/test_kernel.py``).
+Two shortcuts change no decision: the goal distance enters only through its bin and
+the goal test, so the squared distance decides them except within ``2**-30`` of an
+edge or the radius, where the port is called (:func:`_distance_region`); and
+``% 360.0`` skips ``fmod`` where ``fmod`` is the identity (:func:`_mod360`).
 
 The arrays are filled lazily.  When a step needs something not there yet (new
 uniforms, a node's successors, a displacement, room in the hash table) the
@@ -55,9 +59,16 @@ I_NODE, I_HLEN, I_HVAL, I_STATE, I_STEPS, I_IN_TRIAL, I_DRAW, I_DONE, I_NEED, I_
 F_X, F_Y, F_YAW, F_RETURN = range(4)
 # ``params`` (float64) and ``sizes`` (int64).
 (P_X0, P_Y0, P_YAW0, P_GX, P_GY, P_GOAL_R, P_DIR_LIM) = range(7)
-(P_R_GOAL, P_R_DIR, P_R_JOINT, P_ALPHA, P_GAMMA, P_TEMP) = range(7, 13)
+(P_R_GOAL, P_R_DIR, P_R_JOINT, P_ALPHA, P_GAMMA, P_TEMP, P_GOAL_KEY) = range(7, 14)
 (S_ACTIONS, S_MAX_STEPS, S_PAST, S_WRAP, S_ROOT, S_STRIDE_D, S_STRIDE_R, S_START) = range(8)
-S_HASH = 8
+S_HASH, S_MASK = 8, 9
+
+#: Relative half-width of the band around each squared distance edge (and the squared goal
+#: radius) inside which the goal distance is computed exactly; outside it the squared
+#: distance decides every comparison (see :func:`_distance_region`).
+BAND = 2.0**-30
+#: The squared distance must lie in ``[D2_MIN, D2_MAX]`` to decide anything.
+D2_MIN, D2_MAX = 1e-200, 1e200
 
 _hypot = njit(cache=True)(hypot_port)
 
@@ -88,6 +99,49 @@ def _q(
     return hvals[j] if hkeys[j] == i else 0.0
 
 
+@njit(cache=True)
+def _mod360(v: float) -> float:
+    """Python's ``v % 360.0`` (numba's ``%`` follows CPython's ``float_rem``), without its
+    ``fmod`` call for ``|v| < 360``, where ``fmod`` returns ``v`` itself."""
+    if -360.0 < v < 360.0:
+        if v < 0.0:
+            return v + 360.0
+        return 0.0 if v == 0.0 else v  # +0.0 for -0.0, as CPython's copysign(0.0, 360.0)
+    return v % 360.0
+
+
+@njit(cache=True)
+def _distance_region(
+    dxg: float,
+    dyg: float,
+    d_edges: np.ndarray,
+    d_keys: np.ndarray,
+    bands: np.ndarray,
+    goal_r: float,
+    goal_key: float,
+) -> tuple[int, bool]:
+    """``(bin_index(d_edges, dist), dist <= goal_r)`` for ``dist = math.hypot(dxg, dyg)``.
+
+    Only these two comparisons of the distance matter.  ``d2 = dxg² + dyg²`` is within
+    a few ulps of ``dist²`` and ``dist`` within one ulp of the true norm, so when ``d2``
+    lies outside every band ``c² (1 ± BAND)`` of a positive critical value ``c`` (the edges
+    and the radius; ``bands`` holds the bounds), ``d2`` against ``c²`` (``d_keys``; ``-1``
+    for ``c <= 0``, below every ``d2 >= D2_MIN``) orders exactly as ``dist`` against ``c``.
+    Inside a band, or for a tiny, huge or NaN ``d2``, the exact port decides.
+    """
+    d2 = dxg * dxg + dyg * dyg
+    clear = D2_MIN <= d2 <= D2_MAX
+    if clear:
+        for k in range(bands.shape[0]):
+            if bands[k, 0] <= d2 <= bands[k, 1]:
+                clear = False
+                break
+    if clear:
+        return _bin(d_keys, d2), d2 < goal_key
+    dist = _hypot(dxg, dyg)
+    return _bin(d_edges, dist), dist <= goal_r
+
+
 @njit(cache=True, nogil=True)
 def run_kernel(
     ints: np.ndarray,
@@ -99,6 +153,8 @@ def run_kernel(
     known: np.ndarray,
     angle_code: np.ndarray,
     d_edges: np.ndarray,
+    d_keys: np.ndarray,
+    bands: np.ndarray,
     r_edges: np.ndarray,
     offsets: np.ndarray,
     qd: np.ndarray,
@@ -117,9 +173,11 @@ def run_kernel(
     gx, gy, goal_r, dir_lim = params[P_GX], params[P_GY], params[P_GOAL_R], params[P_DIR_LIM]
     r_goal, r_dir, r_joint = params[P_R_GOAL], params[P_R_DIR], params[P_R_JOINT]
     alpha, gamma, temp = params[P_ALPHA], params[P_GAMMA], params[P_TEMP]
+    goal_key = params[P_GOAL_KEY]
     n_actions, max_steps, past = sizes[S_ACTIONS], sizes[S_MAX_STEPS], sizes[S_PAST]
     wrap, root, s_start = sizes[S_WRAP], sizes[S_ROOT], sizes[S_START]
     stride_d, stride_r = sizes[S_STRIDE_D], sizes[S_STRIDE_R]
+    mask = sizes[S_MASK]  # wrap - 1 when wrap is a power of two (then % wrap is & mask)
     use_hash = sizes[S_HASH] != 0
     shift = hashtable.shift_of(hkeys.size) if hkeys.size > 0 else 64
     room = np.int64(hkeys.size * hashtable.MAX_LOAD)
@@ -200,19 +258,19 @@ def run_kernel(
             if hl < past:
                 hl, hv = hl + 1, hv * n_actions + a
             else:
-                hv = (hv * n_actions + a) % wrap
+                hv = (hv * n_actions + a) & mask if mask >= 0 else (hv * n_actions + a) % wrap
             dxg, dyg = gx - x, gy - y
-            dist = _hypot(dxg, dyg)
-            rel = math.degrees(math.atan2(dyg, dxg) - yaw) % 360.0
+            d_bin, reached = _distance_region(dxg, dyg, d_edges, d_keys, bands, goal_r, goal_key)
+            rel = _mod360(math.degrees(math.atan2(dyg, dxg) - yaw))
             if rel > 180.0:
                 rel -= 360.0
-            if dist <= goal_r:
+            if reached:
                 r, outcome, target = r_goal, SUCCESS, r_goal
             elif rel > dir_lim or rel < -dir_lim:
                 r, outcome, target = r_dir, PENALTY_DIRECTION, r_dir
             else:
                 s2 = (
-                    _bin(d_edges, dist) * stride_d
+                    d_bin * stride_d
                     + _bin(r_edges, rel) * stride_r
                     + angle_code[node]
                     + offsets[hl]
@@ -251,6 +309,19 @@ def run_kernel(
     return status
 
 
+def distance_keys(edges: tuple[float, ...], goal_r: float) -> tuple[np.ndarray, np.ndarray]:
+    """The squared distance edges (``-1`` for an edge at or below 0) and the bands
+    ``c² (1 ± BAND)`` of :func:`_distance_region`, the goal radius's last; no band (every
+    distance exact) when a critical value's square would not be far inside the range."""
+    keys = np.array([e * e if e > 0.0 else -1.0 for e in edges], dtype=np.float64)
+    critical = [c for c in (*edges, goal_r) if c > 0.0]
+    if any(not D2_MIN < c * c * (1.0 - BAND) < c * c * (1.0 + BAND) < D2_MAX for c in critical):
+        bands = np.array([[0.0, np.inf]])  # covers every d2: always exact
+    else:
+        bands = np.array([[c * c * (1.0 - BAND), c * c * (1.0 + BAND)] for c in critical])
+    return keys, bands
+
+
 class CompiledLoop:
     """The arrays :func:`run_kernel` works on, grown and filled on demand from Python.
 
@@ -284,9 +355,11 @@ class CompiledLoop:
                 learning.alpha,
                 learning.gamma,
                 learning.temperature,
+                task.goal_radius * task.goal_radius,
             ],
             dtype=np.float64,
         )
+        wrap = n_actions**encoder.config.past
         start = encoder.index(
             *goal_observation(x0, y0, yaw0, task.goal), graph.states[graph.root].angles[0], 0
         )
@@ -295,16 +368,18 @@ class CompiledLoop:
                 n_actions,
                 task.max_steps,
                 encoder.config.past,
-                n_actions**encoder.config.past,
+                wrap,
                 graph.root,
                 n_dir * n_ang * n_hist,
                 n_ang * n_hist,
                 start,
                 0,
+                wrap - 1 if wrap & (wrap - 1) == 0 else -1,
             ],
             dtype=np.int64,
         )
         self.d_edges = np.array(encoder.distance_edges, dtype=np.float64)
+        self.d_keys, self.bands = distance_keys(encoder.distance_edges, task.goal_radius)
         self.r_edges = np.array(encoder.direction_edges, dtype=np.float64)
         self.offsets = np.array(encoder.history.offsets, dtype=np.int64)
         self.ints = np.zeros(10, dtype=np.int64)
@@ -398,6 +473,8 @@ class CompiledLoop:
                 self.known,
                 self.angle_code,
                 self.d_edges,
+                self.d_keys,
+                self.bands,
                 self.r_edges,
                 self.offsets,
                 qd,
