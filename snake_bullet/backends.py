@@ -8,7 +8,10 @@ both backends are interchangeable and training tests run on the memo.
 ``pure`` is the one thing a learner may assume beyond that: when it is true the
 displacement depends on ``(node, action)`` alone, so the learner may ask once
 per pair and keep the answer in its own table (the compiled trial loop does,
-and then skips ``begin_trial``, which must do nothing).  Continuous physics is
+and then skips ``begin_trial``, which must do nothing).  "Depends on ``node``" means
+on the propagation state the id names, never on the number itself: the compiled loop
+expands the graph ahead of need, so its ids come in another order than the readable
+loop's.  Continuous physics is
 not pure: a step starts from wherever the last one left the body.
 
 :class:`Backend` names everything a user of a backend may call; nothing probes
@@ -46,6 +49,11 @@ class Backend(Protocol):
 
     def transition(self, node: int, action: int) -> Pose:
         """Head-frame displacement of one control step from ``node`` under ``action``."""
+
+    def known(self, node: int, action: int) -> Pose | None:
+        """What ``transition`` would return, where that needs no simulation (a pure
+        backend's cache hit); ``None`` otherwise.  Never simulates, so a learner may ask
+        ahead of need (the compiled loop does, for the pairs of nodes it expands)."""
 
     @property
     def primitives_simulated(self) -> int:
@@ -119,6 +127,16 @@ class CachedBackend:
             self.memo[key] = delta
         return delta
 
+    def known(self, node: int, action: int) -> Pose | None:
+        key = node * self._actions + action
+        delta = self.memo.get(key)
+        if delta is None:
+            state, succ = self.graph.states[node], self.graph.successors(node)[action]
+            delta = self.cache.peek(state.angles, self.graph.states[succ].angles)
+            if delta is not None:
+                self.memo[key] = delta
+        return delta
+
     @property
     def primitives_simulated(self) -> int:
         return self.cache.misses + (self.ondemand.simulated if self.ondemand is not None else 0)
@@ -162,6 +180,10 @@ class FullBackend:
         before = self.world.head_pose()
         self.world.step(self.graph.states[succ].angles)
         return relative(before, self.world.head_pose())
+
+    def known(self, node: int, action: int) -> None:
+        """Every step is simulated from where the last one left the body."""
+        return None
 
     #: Every step is simulated; nothing is kept.
     primitives_simulated = 0

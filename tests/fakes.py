@@ -44,6 +44,10 @@ class FakeBackend:
         self.calls.append((node, action))
         return self.motion(node, action)
 
+    def known(self, node: int, action: int) -> None:
+        """A fake holds nothing ahead of ``transition``, so every pair is asked there."""
+        return None
+
     #: Nothing is simulated, so nothing is cached or saved.
     primitives_simulated = 0
 

@@ -200,11 +200,16 @@ def test_the_distance_region_is_the_exact_hypots(edges, radius):
 
 # -- the kernel against the readable loop ------------------------------------------------------
 class _Slipping(SteeringBackend):
-    """The steering snake with a lateral slip, so every term of the pose update counts."""
+    """The steering snake with a lateral slip, so every term of the pose update counts.
+
+    The slip depends on the shape, not on the node's number: the compiled loop expands
+    nodes ahead of need, so it numbers them in another order than the readable loop.
+    """
 
     def _move(self, node: int, action: int):
         dx, _, dyaw = super()._move(node, action)
-        return dx, 0.37 * dx * dyaw + 1e-3 * (node % 7), dyaw
+        assert self.graph is not None
+        return dx, 0.37 * dx * dyaw + 1e-3 * (sum(self.graph.states[node].angles) % 7), dyaw
 
 
 def _trainer(config, pure: bool, gain: float = 0.3) -> Trainer:
@@ -303,8 +308,8 @@ def test_kernel_goal_distance_is_cpythons_at_the_radius(goal):
 def test_kernel_crosses_uniform_blocks_mid_trial():
     """Over 65,536 steps: a block boundary falls inside a trial and the run stays equal."""
     compiled, readable = _pair(learner_config())
-    compiled.run_trials(3000)
-    readable.run_trials(3000)
+    compiled.run_trials(4000)
+    readable.run_trials(4000)
     ends = np.cumsum(compiled.history.steps)
     assert ends[-1] > 1 << 16 and (1 << 16) not in ends  # mid-trial
     assert compiled.state_arrays()[1]["draw_index"] == ends[-1] - (1 << 16)
@@ -401,6 +406,16 @@ def test_real_cache_miss_mid_run_equals_prefilled(tmp_path):
     with Trainer(config, cache_dir=str(tmp_path / "cold")) as cold:
         cold.learn()
         assert cold.backend.primitives_simulated > 5
+        assert cold._loop is not None and cold._loop.batch > 1
+        simulated = list(cold.backend.cache.entries)  # type: ignore[attr-defined]
+    with Trainer(config, cache_dir=str(tmp_path / "one")) as one:  # no look-ahead at all
+        one._loop = CompiledLoop(one.config, one.graph, one.encoder, one.backend)
+        one._loop.batch = 1
+        one.backend.known = lambda node, action: None  # type: ignore[method-assign]
+        one.learn()
+        # Expanding ahead simulates nothing more, nothing sooner.
+        assert list(one.backend.cache.entries) == simulated  # type: ignore[attr-defined]
+    _assert_same(cold, one)
     with Trainer(config, cache_dir=str(tmp_path / "warm")) as warm:
         prefill_cache(warm, jobs=1)
         assert warm.backend.primitives_simulated == 0

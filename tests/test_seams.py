@@ -22,7 +22,8 @@ from training.run import CHECKPOINT, Run
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The members of the protocol (what a learner, a run or an env may call on a backend).
-PROTOCOL = {"name", "pure", "begin_trial", "transition", "primitives_simulated", "measured_body"}
+PROTOCOL = {"name", "pure", "begin_trial", "transition", "known", "primitives_simulated"}
+PROTOCOL |= {"measured_body"}
 PROTOCOL |= {"save", "close"}
 
 
@@ -56,6 +57,9 @@ class StrictBackend:
 
     def transition(self, node: int, action: int) -> Pose:
         return 0.05, 0.0, 0.0
+
+    def known(self, node: int, action: int) -> None:
+        return None
 
     def measured_body(self) -> None:
         return None

@@ -248,6 +248,17 @@ class PrimitiveCache:
             value = mirror_value(value)
         return value[0], value[1], value[2]
 
+    def peek(self, shape: Shape, target: Shape) -> Pose | None:
+        """:meth:`get` for a pair the memo holds, ``None`` (nothing simulated) for one it lacks."""
+        key, mirrored = canonical_pair((shape, target))
+        value = self.entries.get(key)
+        if value is None:
+            return None
+        self._check(key, value)
+        if mirrored:
+            value = mirror_value(value)
+        return value[0], value[1], value[2]
+
     def missing(self, pairs: Iterable[Key]) -> list[Key]:
         """The canonical pairs still to simulate for ``pairs``, each once, in order."""
         todo: dict[Key, None] = {}

@@ -30,13 +30,14 @@ Split, that layout would be defined in one file and relied on in another.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
 from numba import njit
 
 from snake_bullet.backends import Backend
-from snake_bullet.propagation import ShapeGraph
+from snake_bullet.propagation import ShapeGraph, count_reachable
 from training.learner import hashtable
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index, goal_observation
@@ -48,6 +49,11 @@ from training.learner.task import PENALTY_DIRECTION, PENALTY_JOINT, SUCCESS, TIM
 BLOCK = 1 << 16
 #: Trials per kernel call: the trainer checks ``stop_requested`` between calls.
 SLICE = 64
+
+#: Nodes expanded per return to Python for a node's successors where the whole graph is
+#: at most ``SMALL_GRAPH`` states (a run then reaches most of it: N = 9, 2,131 states, of
+#: which the paper run reaches 2,092); one elsewhere, where most would go unused.
+BATCH, SMALL_GRAPH = 64, 20_000
 
 # Kernel exit codes.
 DONE, NEED_DRAWS, NEED_SUCCESSORS, NEED_DISPLACEMENT, NEED_ROOM = range(5)
@@ -394,6 +400,12 @@ class CompiledLoop:
             if row is not None:
                 self.successors[node] = row
         self.stops = 0  # how often the kernel came back for something (for benchmarks)
+        root = graph.states[graph.root]
+        small = not any(root.angles) and (
+            count_reachable(root.units, graph.actions, graph.limit_deg)[0] <= SMALL_GRAPH
+        )
+        #: Nodes expanded per ``NEED_SUCCESSORS`` (:meth:`_expand`).
+        self.batch = BATCH if small else 1
 
     def _grow(self, nodes: int) -> None:
         """Room for ``nodes`` graph nodes, and every interned node's angle code."""
@@ -415,6 +427,36 @@ class CompiledLoop:
         for node in range(self._coded, len(states)):
             self.angle_code[node] = bin_index(edges, states[node].angles[0]) * n_hist
         self._coded = len(states)
+
+    def _expand(self, node: int) -> None:
+        """``node``'s successor row and, breadth first, those of up to ``batch - 1`` nodes
+        below it, with every displacement of their pairs that the backend already holds
+        (:meth:`Backend.known`, which simulates nothing): one return to Python instead of
+        one per node and per pair.  A pair it lacks is left to ``NEED_DISPLACEMENT``, so
+        a cold cache simulates what it did, when it did."""
+        graph, a = self.graph, self.n_actions
+        queue, seen = deque([node]), {node}
+        rows: list[tuple[int, list[int]]] = []
+        while queue and len(rows) < self.batch:
+            here = queue.popleft()
+            if here < len(self.angle_code) and self.successors[here, 0] != UNEXPANDED:
+                continue
+            row = graph.successors(here)
+            rows.append((here, row))
+            for succ in row:
+                if succ >= 0 and succ not in seen:
+                    seen.add(succ)
+                    queue.append(succ)
+        self._grow(len(graph))
+        for here, row in rows:
+            self.successors[here] = row
+            for action, succ in enumerate(row):
+                pair = here * a + action
+                if succ >= 0 and self.known[pair] == 0:
+                    delta = self.backend.known(here, action)
+                    if delta is not None:
+                        self.displacement[pair] = delta
+                        self.known[pair] = 1
 
     def prefill(self) -> None:
         """Expand the whole graph and ask the backend every in-limit pair up front (tests and
@@ -494,10 +536,7 @@ class CompiledLoop:
             if status == NEED_DRAWS:
                 draws, ints[I_DRAW] = new_block(), 0
             elif status == NEED_SUCCESSORS:
-                node = int(ints[I_NEED])
-                row = self.graph.successors(node)
-                self._grow(len(self.graph))
-                self.successors[node] = row
+                self._expand(int(ints[I_NEED]))
             elif status == NEED_DISPLACEMENT:
                 pair = int(ints[I_NEED])
                 self.displacement[pair] = self.backend.transition(*divmod(pair, self.n_actions))
