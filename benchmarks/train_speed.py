@@ -44,6 +44,26 @@ from training.run import prefill_cache
 
 PAPER = "training/configs/paper.toml"
 
+#: The pure-Python reference rate (issue 20): iterations per second of a bare loop
+#: ``for _ in range(n): pass`` at module scope (``_`` a global, as in a script or at the
+#: prompt), with this fixed ``n``, timed in the same run beside each kernel figure.
+REFERENCE_N = 10_000_000
+_BARE = compile("for _ in range(n):\n    pass\n", "<reference>", "exec")
+
+
+def reference_rate(local: bool = False) -> float:
+    """Iterations/s of the bare loop; ``local=True``: the same loop in a function (``_`` a
+    fast local), about twice as fast, for information."""
+    if local:
+        start = time.perf_counter()
+        for _ in range(REFERENCE_N):
+            pass
+        return REFERENCE_N / (time.perf_counter() - start)
+    scope = {"n": REFERENCE_N}
+    start = time.perf_counter()
+    exec(_BARE, scope)
+    return REFERENCE_N / (time.perf_counter() - start)
+
 
 # -- the reference workload: the inlined Python loop the kernel replaced --------------------------
 def inlined_reference(trainer: Trainer, count: int) -> None:
@@ -211,33 +231,47 @@ def loop_mode(args: argparse.Namespace) -> None:
         ("inlined Python loop (reference)", lambda t: inlined_reference(t, args.trials)),
         ("compiled kernel", lambda t: t.run_trials(args.trials)),
     ):
+        bare = reference_rate()
         trainer, elapsed = _timed(config, args.cache_dir, run)
-        rows.append((label, elapsed, sum(trainer.history.steps), _digest(trainer)))
+        stops = trainer._loop.stops if trainer._loop is not None else 0
+        rows.append((label, elapsed, sum(trainer.history.steps), _digest(trainer), bare, stops))
     steps = rows[0][2]
     ref = min(r[1] for r in rows if r[0].startswith("inlined"))
     print(
         f"paper config: N={config.robot.units}, p={config.encoding.past}, {args.trials} "
-        f"trials, {steps:,} agent steps, warm primitive cache"
+        f"trials, {steps:,} agent steps, warm primitive cache; load average "
+        f"{os.getloadavg()[0]:.1f}"
     )
-    print("| loop | wall time | agent steps/s | vs reference | history+Q digest |")
-    print("|---|---|---|---|---|")
-    for label, elapsed, n, digest in rows:
+    print(
+        "| loop | wall time | agent steps/s | vs inlined loop | bare-loop reference, "
+        "timed just before | vs reference | returns to Python | history+Q digest |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for label, elapsed, n, digest, bare, stops in rows:
         rate, ratio = n / elapsed, ref / elapsed
-        print(f"| {label} | {elapsed:.2f} s | {rate:,.0f} | {ratio:.1f}x | {digest} |")
+        print(
+            f"| {label} | {elapsed:.2f} s | {rate:,.0f} | {ratio:.1f}x | {bare:,.0f}/s "
+            f"| {rate / bare:.3f} | {stops:,} | {digest} |"
+        )
     same = len({r[3] for r in rows}) == 1
     print(f"identical histories and Q-tables: {same}")
     with Trainer(config, cache_dir=args.cache_dir) as trainer:  # the kernel alone
         trainer.run_trials(args.trials)
-        before, stops = sum(trainer.history.steps), trainer._loop.stops  # type: ignore[union-attr]
-        start = time.perf_counter()
-        trainer.run_trials(args.trials)
-        elapsed = time.perf_counter() - start
-        more = sum(trainer.history.steps) - before
-        stops = trainer._loop.stops - stops  # type: ignore[union-attr]
-    print(
-        f"kernel, {args.trials} more trials on filled tables: {more:,} steps in "
-        f"{elapsed:.2f} s, {more / elapsed:,.0f} steps/s ({stops} returns to Python)"
-    )
+        for _ in range(2):  # filled tables: the next trials, twice, each beside the reference
+            bare = reference_rate()
+            before, stops = sum(trainer.history.steps), trainer._loop.stops  # type: ignore[union-attr]
+            start = time.perf_counter()
+            trainer.run_trials(args.trials)
+            elapsed = time.perf_counter() - start
+            more = sum(trainer.history.steps) - before
+            stops = trainer._loop.stops - stops  # type: ignore[union-attr]
+            print(
+                f"kernel, {args.trials} more trials on filled tables: {more:,} steps in "
+                f"{elapsed:.2f} s, {more / elapsed:,.0f} steps/s ({stops} returns to Python); "
+                f"reference {bare:,.0f}/s, ratio {more / elapsed / bare:.3f} (the same loop in a "
+                f"function: {reference_rate(local=True):,.0f}/s); load "
+                f"{os.getloadavg()[0]:.1f}"
+            )
 
     # The paper-config check against the readable loop (ReachTask on the same primitives).
     n = args.check_trials
