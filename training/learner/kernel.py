@@ -8,6 +8,10 @@ node's head-angle bin, the encoder's edges and the Q-table's own storage.  It
 computes the same floats in the same order (no fastmath; the goal distance is
 :func:`training.learner.hypot.hypot_port`, CPython 3.11's ``math.hypot``), so it gives
 the readable path's history and Q-table bit for bit (``tests/test_kernel.py``).
+Two shortcuts change no decision: the goal distance enters only through its bin and
+the goal test, so the squared distance decides them except within ``2**-30`` of an
+edge or the radius, where the port is called (:func:`_distance_region`); and
+``% 360.0`` skips ``fmod`` where ``fmod`` is the identity (:func:`_mod360`).
 
 The arrays are filled lazily.  When a step needs something not there yet (new
 uniforms, a node's successors, a displacement, room in the hash table) the
@@ -26,13 +30,14 @@ Split, that layout would be defined in one file and relied on in another.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
 from numba import njit
 
 from snake_bullet.backends import Backend
-from snake_bullet.propagation import ShapeGraph
+from snake_bullet.propagation import ShapeGraph, count_reachable
 from training.learner import hashtable
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index, goal_observation
@@ -45,6 +50,11 @@ BLOCK = 1 << 16
 #: Trials per kernel call: the trainer checks ``stop_requested`` between calls.
 SLICE = 64
 
+#: Nodes expanded per return to Python for a node's successors where the whole graph is
+#: at most ``SMALL_GRAPH`` states (a run then reaches most of it: N = 9, 2,131 states, of
+#: which the paper run reaches 2,092); one elsewhere, where most would go unused.
+BATCH, SMALL_GRAPH = 64, 20_000
+
 # Kernel exit codes.
 DONE, NEED_DRAWS, NEED_SUCCESSORS, NEED_DISPLACEMENT, NEED_ROOM = range(5)
 #: ``successors[node, 0]`` of a node not expanded yet.
@@ -55,9 +65,16 @@ I_NODE, I_HLEN, I_HVAL, I_STATE, I_STEPS, I_IN_TRIAL, I_DRAW, I_DONE, I_NEED, I_
 F_X, F_Y, F_YAW, F_RETURN = range(4)
 # ``params`` (float64) and ``sizes`` (int64).
 (P_X0, P_Y0, P_YAW0, P_GX, P_GY, P_GOAL_R, P_DIR_LIM) = range(7)
-(P_R_GOAL, P_R_DIR, P_R_JOINT, P_ALPHA, P_GAMMA, P_TEMP) = range(7, 13)
+(P_R_GOAL, P_R_DIR, P_R_JOINT, P_ALPHA, P_GAMMA, P_TEMP, P_GOAL_KEY) = range(7, 14)
 (S_ACTIONS, S_MAX_STEPS, S_PAST, S_WRAP, S_ROOT, S_STRIDE_D, S_STRIDE_R, S_START) = range(8)
-S_HASH = 8
+S_HASH, S_MASK = 8, 9
+
+#: Relative half-width of the band around each squared distance edge (and the squared goal
+#: radius) inside which the goal distance is computed exactly; outside it the squared
+#: distance decides every comparison (see :func:`_distance_region`).
+BAND = 2.0**-30
+#: The squared distance must lie in ``[D2_MIN, D2_MAX]`` to decide anything.
+D2_MIN, D2_MAX = 1e-200, 1e200
 
 _hypot = njit(cache=True)(hypot_port)
 
@@ -88,6 +105,49 @@ def _q(
     return hvals[j] if hkeys[j] == i else 0.0
 
 
+@njit(cache=True)
+def _mod360(v: float) -> float:
+    """Python's ``v % 360.0`` (numba's ``%`` follows CPython's ``float_rem``), without its
+    ``fmod`` call for ``|v| < 360``, where ``fmod`` returns ``v`` itself."""
+    if -360.0 < v < 360.0:
+        if v < 0.0:
+            return v + 360.0
+        return 0.0 if v == 0.0 else v  # +0.0 for -0.0, as CPython's copysign(0.0, 360.0)
+    return v % 360.0
+
+
+@njit(cache=True)
+def _distance_region(
+    dxg: float,
+    dyg: float,
+    d_edges: np.ndarray,
+    d_keys: np.ndarray,
+    bands: np.ndarray,
+    goal_r: float,
+    goal_key: float,
+) -> tuple[int, bool]:
+    """``(bin_index(d_edges, dist), dist <= goal_r)`` for ``dist = math.hypot(dxg, dyg)``.
+
+    Only these two comparisons of the distance matter.  ``d2 = dxg² + dyg²`` is within
+    a few ulps of ``dist²`` and ``dist`` within one ulp of the true norm, so when ``d2``
+    lies outside every band ``c² (1 ± BAND)`` of a positive critical value ``c`` (the edges
+    and the radius; ``bands`` holds the bounds), ``d2`` against ``c²`` (``d_keys``; ``-1``
+    for ``c <= 0``, below every ``d2 >= D2_MIN``) orders exactly as ``dist`` against ``c``.
+    Inside a band, or for a tiny, huge or NaN ``d2``, the exact port decides.
+    """
+    d2 = dxg * dxg + dyg * dyg
+    clear = D2_MIN <= d2 <= D2_MAX
+    if clear:
+        for k in range(bands.shape[0]):
+            if bands[k, 0] <= d2 <= bands[k, 1]:
+                clear = False
+                break
+    if clear:
+        return _bin(d_keys, d2), d2 < goal_key
+    dist = _hypot(dxg, dyg)
+    return _bin(d_edges, dist), dist <= goal_r
+
+
 @njit(cache=True, nogil=True)
 def run_kernel(
     ints: np.ndarray,
@@ -99,6 +159,8 @@ def run_kernel(
     known: np.ndarray,
     angle_code: np.ndarray,
     d_edges: np.ndarray,
+    d_keys: np.ndarray,
+    bands: np.ndarray,
     r_edges: np.ndarray,
     offsets: np.ndarray,
     qd: np.ndarray,
@@ -117,9 +179,11 @@ def run_kernel(
     gx, gy, goal_r, dir_lim = params[P_GX], params[P_GY], params[P_GOAL_R], params[P_DIR_LIM]
     r_goal, r_dir, r_joint = params[P_R_GOAL], params[P_R_DIR], params[P_R_JOINT]
     alpha, gamma, temp = params[P_ALPHA], params[P_GAMMA], params[P_TEMP]
+    goal_key = params[P_GOAL_KEY]
     n_actions, max_steps, past = sizes[S_ACTIONS], sizes[S_MAX_STEPS], sizes[S_PAST]
     wrap, root, s_start = sizes[S_WRAP], sizes[S_ROOT], sizes[S_START]
     stride_d, stride_r = sizes[S_STRIDE_D], sizes[S_STRIDE_R]
+    mask = sizes[S_MASK]  # wrap - 1 when wrap is a power of two (then % wrap is & mask)
     use_hash = sizes[S_HASH] != 0
     shift = hashtable.shift_of(hkeys.size) if hkeys.size > 0 else 64
     room = np.int64(hkeys.size * hashtable.MAX_LOAD)
@@ -200,19 +264,19 @@ def run_kernel(
             if hl < past:
                 hl, hv = hl + 1, hv * n_actions + a
             else:
-                hv = (hv * n_actions + a) % wrap
+                hv = (hv * n_actions + a) & mask if mask >= 0 else (hv * n_actions + a) % wrap
             dxg, dyg = gx - x, gy - y
-            dist = _hypot(dxg, dyg)
-            rel = math.degrees(math.atan2(dyg, dxg) - yaw) % 360.0
+            d_bin, reached = _distance_region(dxg, dyg, d_edges, d_keys, bands, goal_r, goal_key)
+            rel = _mod360(math.degrees(math.atan2(dyg, dxg) - yaw))
             if rel > 180.0:
                 rel -= 360.0
-            if dist <= goal_r:
+            if reached:
                 r, outcome, target = r_goal, SUCCESS, r_goal
             elif rel > dir_lim or rel < -dir_lim:
                 r, outcome, target = r_dir, PENALTY_DIRECTION, r_dir
             else:
                 s2 = (
-                    _bin(d_edges, dist) * stride_d
+                    d_bin * stride_d
                     + _bin(r_edges, rel) * stride_r
                     + angle_code[node]
                     + offsets[hl]
@@ -251,6 +315,19 @@ def run_kernel(
     return status
 
 
+def distance_keys(edges: tuple[float, ...], goal_r: float) -> tuple[np.ndarray, np.ndarray]:
+    """The squared distance edges (``-1`` for an edge at or below 0) and the bands
+    ``c² (1 ± BAND)`` of :func:`_distance_region`, the goal radius's last; no band (every
+    distance exact) when a critical value's square would not be far inside the range."""
+    keys = np.array([e * e if e > 0.0 else -1.0 for e in edges], dtype=np.float64)
+    critical = [c for c in (*edges, goal_r) if c > 0.0]
+    if any(not D2_MIN < c * c * (1.0 - BAND) < c * c * (1.0 + BAND) < D2_MAX for c in critical):
+        bands = np.array([[0.0, np.inf]])  # covers every d2: always exact
+    else:
+        bands = np.array([[c * c * (1.0 - BAND), c * c * (1.0 + BAND)] for c in critical])
+    return keys, bands
+
+
 class CompiledLoop:
     """The arrays :func:`run_kernel` works on, grown and filled on demand from Python.
 
@@ -284,9 +361,11 @@ class CompiledLoop:
                 learning.alpha,
                 learning.gamma,
                 learning.temperature,
+                task.goal_radius * task.goal_radius,
             ],
             dtype=np.float64,
         )
+        wrap = n_actions**encoder.config.past
         start = encoder.index(
             *goal_observation(x0, y0, yaw0, task.goal), graph.states[graph.root].angles[0], 0
         )
@@ -295,16 +374,18 @@ class CompiledLoop:
                 n_actions,
                 task.max_steps,
                 encoder.config.past,
-                n_actions**encoder.config.past,
+                wrap,
                 graph.root,
                 n_dir * n_ang * n_hist,
                 n_ang * n_hist,
                 start,
                 0,
+                wrap - 1 if wrap & (wrap - 1) == 0 else -1,
             ],
             dtype=np.int64,
         )
         self.d_edges = np.array(encoder.distance_edges, dtype=np.float64)
+        self.d_keys, self.bands = distance_keys(encoder.distance_edges, task.goal_radius)
         self.r_edges = np.array(encoder.direction_edges, dtype=np.float64)
         self.offsets = np.array(encoder.history.offsets, dtype=np.int64)
         self.ints = np.zeros(10, dtype=np.int64)
@@ -319,6 +400,12 @@ class CompiledLoop:
             if row is not None:
                 self.successors[node] = row
         self.stops = 0  # how often the kernel came back for something (for benchmarks)
+        root = graph.states[graph.root]
+        small = not any(root.angles) and (
+            count_reachable(root.units, graph.actions, graph.limit_deg)[0] <= SMALL_GRAPH
+        )
+        #: Nodes expanded per ``NEED_SUCCESSORS`` (:meth:`_expand`).
+        self.batch = BATCH if small else 1
 
     def _grow(self, nodes: int) -> None:
         """Room for ``nodes`` graph nodes, and every interned node's angle code."""
@@ -340,6 +427,36 @@ class CompiledLoop:
         for node in range(self._coded, len(states)):
             self.angle_code[node] = bin_index(edges, states[node].angles[0]) * n_hist
         self._coded = len(states)
+
+    def _expand(self, node: int) -> None:
+        """``node``'s successor row and, breadth first, those of up to ``batch - 1`` nodes
+        below it, with every displacement of their pairs that the backend already holds
+        (:meth:`Backend.known`, which simulates nothing): one return to Python instead of
+        one per node and per pair.  A pair it lacks is left to ``NEED_DISPLACEMENT``, so
+        a cold cache simulates what it did, when it did."""
+        graph, a = self.graph, self.n_actions
+        queue, seen = deque([node]), {node}
+        rows: list[tuple[int, list[int]]] = []
+        while queue and len(rows) < self.batch:
+            here = queue.popleft()
+            if here < len(self.angle_code) and self.successors[here, 0] != UNEXPANDED:
+                continue
+            row = graph.successors(here)
+            rows.append((here, row))
+            for succ in row:
+                if succ >= 0 and succ not in seen:
+                    seen.add(succ)
+                    queue.append(succ)
+        self._grow(len(graph))
+        for here, row in rows:
+            self.successors[here] = row
+            for action, succ in enumerate(row):
+                pair = here * a + action
+                if succ >= 0 and self.known[pair] == 0:
+                    delta = self.backend.known(here, action)
+                    if delta is not None:
+                        self.displacement[pair] = delta
+                        self.known[pair] = 1
 
     def prefill(self) -> None:
         """Expand the whole graph and ask the backend every in-limit pair up front (tests and
@@ -398,6 +515,8 @@ class CompiledLoop:
                 self.known,
                 self.angle_code,
                 self.d_edges,
+                self.d_keys,
+                self.bands,
                 self.r_edges,
                 self.offsets,
                 qd,
@@ -417,10 +536,7 @@ class CompiledLoop:
             if status == NEED_DRAWS:
                 draws, ints[I_DRAW] = new_block(), 0
             elif status == NEED_SUCCESSORS:
-                node = int(ints[I_NEED])
-                row = self.graph.successors(node)
-                self._grow(len(self.graph))
-                self.successors[node] = row
+                self._expand(int(ints[I_NEED]))
             elif status == NEED_DISPLACEMENT:
                 pair = int(ints[I_NEED])
                 self.displacement[pair] = self.backend.transition(*divmod(pair, self.n_actions))
