@@ -14,7 +14,7 @@ p.  Runs are kept in ``--out`` and reused, so a second call only evaluates (and 
 killed one resumes).
 
     python -m training.study.transfer_study [--units 7,9,11,13,15] [--past 6] [--encoding paper]
-        [--seeds 3] [--out runs/transfer]
+        [--seeds 3] [--out runs/transfer] [--engine reduced]
 
 prints the transfer table of docs/results.md and writes ``OUT/transfer.json``.
 """
@@ -28,19 +28,27 @@ import time
 from pathlib import Path
 from typing import Any
 
+from snake_bullet.sim.config import ENGINES
 from snake_bullet.storage import atomic_write_text
 from training.learner.config import TrainConfig, load_config
 from training.study.axes import ENCODINGS, apply_axes
 
 OFFSETS = (-2, 2, 4)
+DEFAULT_ENGINE = "pybullet"
 #: Every run's memory and encoding unless asked otherwise (see the module doc).
 PAST, ENCODING = 6, "paper"
 
 
 def source_config(
-    units: int, seed: int, trials: int, past: int = PAST, encoding: str = ENCODING
+    units: int,
+    seed: int,
+    trials: int,
+    past: int = PAST,
+    encoding: str = ENCODING,
+    engine: str = DEFAULT_ENGINE,
 ) -> TrainConfig:
-    """The native run at ``units``: the body-scaled goal, ``encoding``'s bins, memory ``past``."""
+    """The native run at ``units``: the body-scaled goal, ``encoding``'s bins, memory ``past``,
+    simulated by ``engine``."""
     base = apply_axes(load_config(None), encoding, "body")
     return base.replace(
         **{
@@ -48,8 +56,15 @@ def source_config(
             "encoding.past": past,
             "learning.seed": seed,
             "learning.trials": trials,
+            "physics.engine": engine,
         }
     )
+
+
+def run_name(units: int, seed: int, past: int, encoding: str, engine: str) -> str:
+    """A run's folder in ``--out`` (PyBullet runs keep the names they had before engines)."""
+    suffix = "" if engine == DEFAULT_ENGINE else f"-{engine}"
+    return f"N{units}-p{past}-{encoding}-s{seed}{suffix}"
 
 
 def ensure_run(config: TrainConfig, out: Path, cache_dir: str | None, jobs: int | None) -> Path:
@@ -76,6 +91,7 @@ def study(
     jobs: int | None = None,
     past: int = PAST,
     encoding: str = ENCODING,
+    engine: str = DEFAULT_ENGINE,
 ) -> list[dict[str, Any]]:
     """One record per (source N, target M, seed): greedy and stochastic success and steps."""
     from training.study.transfer import transfer
@@ -85,8 +101,8 @@ def study(
         for seed in range(seeds):
             start = time.perf_counter()
             runs[n, seed] = ensure_run(
-                source_config(n, seed, trials, past, encoding),
-                out / f"N{n}-p{past}-{encoding}-s{seed}",
+                source_config(n, seed, trials, past, encoding, engine),
+                out / run_name(n, seed, past, encoding, engine),
                 cache_dir,
                 jobs,
             )
@@ -104,6 +120,7 @@ def study(
                     "seed": seed,
                     "past": past,
                     "encoding": encoding,
+                    "engine": engine,
                     "greedy_success": int(result["greedy"]["outcome"] == "success"),
                     "greedy_steps": result["greedy"]["steps"],
                     "stochastic_success": result["stochastic"]["success_rate"],
@@ -185,6 +202,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("runs/transfer"))
     parser.add_argument("--cache-dir", default=None)
     parser.add_argument("--jobs", type=_positive, default=None)
+    parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default=DEFAULT_ENGINE,
+        help="physics engine of every run (reduced for long bodies; docs/physics.md#engines)",
+    )
     args = parser.parse_args(argv)
     from snake_bullet.errors import SnakeBulletError
 
@@ -199,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
             args.jobs,
             args.past,
             args.encoding,
+            args.engine,
         )
     except SnakeBulletError as exc:
         print(f"transfer_study: {exc}", file=sys.stderr)
