@@ -74,3 +74,16 @@ def test_the_report_and_figures_from_a_results_file(tmp_path: Path, capsys) -> N
     assert all((tmp_path / "figs" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
     assert main([str(tmp_path / "missing.csv")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_the_engine_table_pairs_cells_by_seed() -> None:
+    from training.study.matched import engine_table
+
+    mine = [_row(9, 8, s, 8_000) for s in (0, 1, 2)]
+    other = [_row(9, 8, s, 10_000, success_rate_last10=0.95) for s in (0, 1)]  # seed 2 absent
+    other += [_row(11, 10, 0, 30_000)]  # no partner on this engine: left out
+    table = engine_table(mine, other)
+    lines = table.splitlines()
+    assert len(lines) == 3  # header, rule, the one shared (N, p, encoding, goal)
+    assert lines[2].startswith("| 9 | 8* | exact | body | 2 | 98.0% / 95.0% | -3.0 ± 0.0 |")
+    assert "×1.25 [1.25, 1.25]" in lines[2]

@@ -14,6 +14,10 @@ three markdown tables for docs/results.md:
 * the paired success steps around the threshold (:mod:`training.study.threshold`).
 
     python -m training.study.matched runs/matched/study/results.csv [--figures DIR]
+    python -m training.study.matched runs/matched/study/results.csv \
+        --compare runs/matched/pybullet/results.csv      # the engine check
+
+The engine check pairs the cells both sweeps ran, seed by seed.
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ def _interval(values: Sequence[float], fmt: str, scale: float = 1.0) -> str:
     if not values:
         return "–"
     mean, half = mean_interval([v * scale for v in values])
-    return format(mean, fmt) + ("" if half is None else " ± " + format(half, fmt))
+    return format(mean, fmt) + ("" if half is None else " ± " + format(half, fmt.lstrip("+")))
 
 
 def cell_table(rows: Sequence[dict[str, Any]]) -> str:
@@ -117,6 +121,49 @@ def factor_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def engine_table(rows: Sequence[dict[str, Any]], other: Sequence[dict[str, Any]]) -> str:
+    """The same cells on two engines, paired by seed: success and trials to 90% on each,
+    and the per-seed differences (``other`` minus ``rows``) with 95% intervals."""
+    mine = {(r["units"], r["past"], r["encoding"], r["goal"], r["seed"]): r for r in rows}
+    pairs: dict[tuple[int, int, str, str], list[tuple[dict[str, Any], dict[str, Any]]]] = {}
+    for r in other:
+        key = (r["units"], r["past"], r["encoding"], r["goal"])
+        if (*key, r["seed"]) in mine:
+            pairs.setdefault(key, []).append((mine[(*key, r["seed"])], r))
+    lines = [
+        "| N | p | encoding | goal | seeds | success: this / other | difference (points) | "
+        "trials to 90%: this / other | ratio other / this | greedy reaches goal: this / other |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (n, p, enc, goal), both in sorted(pairs.items()):
+        a = [x["success_rate_last10"] for x, _ in both]
+        b = [y["success_rate_last10"] for _, y in both]
+        t90 = [(x["trial_to_90"], y["trial_to_90"]) for x, y in both]
+        ratios = [math.log(y / x) for x, y in t90 if x is not None and y is not None]
+        if ratios:
+            mean, half = mean_interval(ratios)
+            ratio = f"×{math.exp(mean):.2f}" + (
+                ""
+                if half is None
+                else f" [{math.exp(mean - half):.2f}, {math.exp(mean + half):.2f}]"
+            )
+        else:
+            ratio = "–"
+        greedy = (
+            f"{sum(int(x['greedy_success'] or 0) for x, _ in both)}/"
+            f"{sum(int(y['greedy_success'] or 0) for _, y in both)}"
+        )
+        mark = "*" if p == n - 1 else ""
+        lines.append(
+            f"| {n} | {p}{mark} | {enc or '–'} | {goal or '–'} | {len(both)} | "
+            f"{100 * np.mean(a):.1f}% / {100 * np.mean(b):.1f}% | "
+            f"{_interval([y - x for x, y in zip(a, b, strict=True)], '+.1f', 100)} | "
+            f"{_interval([x for x, _ in t90 if x is not None], ',.0f')} / "
+            f"{_interval([y for _, y in t90 if y is not None], ',.0f')} | {ratio} | {greedy} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def report(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(
         [
@@ -135,15 +182,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("results", help="a plateau sweep's results.csv")
     parser.add_argument("--figures", help="also draw the study's figures into this directory")
     parser.add_argument("--prefix", default="matched_", help="figure file name prefix")
+    parser.add_argument(
+        "--compare",
+        help="another engine's results.csv: print only the table of the cells both ran",
+    )
     args = parser.parse_args(argv)
     try:
         rows = read_results(args.results)
+        other = read_results(args.compare) if args.compare else None
     except SnakeBulletError as exc:
         print(f"matched: {exc}", file=sys.stderr)
         return 2
     if not rows:
         print(f"matched: {args.results!r} has no cells", file=sys.stderr)
         return 2
+    if other is not None:
+        print(engine_table(rows, other), end="")
+        return 0
     print(report(rows), end="")
     if args.figures:
         from training.report.plots_matched import plot_matched
