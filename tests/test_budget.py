@@ -160,7 +160,7 @@ def test_a_sweep_resumed_under_another_rule_is_refused(tmp_path: Path) -> None:
 
 
 def test_learning_that_cannot_finish_is_refused_with_its_estimate() -> None:
-    cells = plan_cells([9], [16], range(1000), 1_000_000)
+    cells = plan_cells([9], [16], range(400), 1_000_000, encodings=("exact",))
     with pytest.raises(ConfigError, match=f"over the {MAX_LEARN_HOURS:g} h limit") as info:
         check_grid(load_config(), cells, jobs=1, budget=PLATEAU)
     assert "agent steps expected" in str(info.value)

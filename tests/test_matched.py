@@ -87,3 +87,17 @@ def test_the_engine_table_pairs_cells_by_seed() -> None:
     assert len(lines) == 3  # header, rule, the one shared (N, p, encoding, goal)
     assert lines[2].startswith("| 9 | 8* | exact | body | 2 | 98.0% / 95.0% | -3.0 ± 0.0 |")
     assert "×1.25 [1.25, 1.25]" in lines[2]
+
+
+def test_the_sweep_summary_counts_capped_cells_of_a_plateau_sweep() -> None:
+    from training.report.sweep_results import summary_markdown
+
+    rows = [_row(9, 8, 0, 8_000, budget="plateau"), _row(9, 8, 1, None, budget="plateau")]
+    for row in rows:
+        row.update(window=1000, mean_steps_success_last10=None, greedy_outcome="success")
+        row.update(states_visited=1, n_states=2, cache_misses=0, wall_s=1.0)
+    table = summary_markdown(rows).splitlines()
+    assert table[0].endswith("| capped |")
+    assert table[2].endswith("| 1/2 |")
+    fixed = [{**r, "budget": "fixed"} for r in rows]
+    assert "capped" not in summary_markdown(fixed)  # fixed sweeps keep their table

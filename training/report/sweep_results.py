@@ -160,6 +160,8 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
                 "greedy_steps_min": min(greedy) if greedy else None,
                 "aliasing_rate_mean": float(np.mean(aliasing)) if aliasing else None,
                 "wall_s_mean": float(np.mean([c["wall_s"] for c in cells])),
+                "plateau": any(c.get("budget") == "plateau" for c in cells),
+                "capped": sum(int(c.get("capped") or 0) for c in cells),
             }
         )
     return out
@@ -170,11 +172,16 @@ def summary_markdown(rows: Iterable[dict[str, Any]]) -> str:
     encoding and goal columns appear when the sweep has those axes."""
     summary = summarize(rows)
     axes = any(s["encoding"] or s["goal"] for s in summary)
+    plateau = any(s["plateau"] for s in summary)  # a plateau sweep says what its cap decided
     head = "| N | p | " + ("encoding | goal | " if axes else "")
     lines = [
         head + "seeds | success last 10% mean ± 95% CI [min, max] | reached 90% | trial to "
-        "90% (mean) | greedy reaches goal | greedy steps mean (min) | aliased visited |",
-        "|---|---|" + ("---|---|" if axes else "") + "---|---|---|---|---|---|---|",
+        "90% (mean) | greedy reaches goal | greedy steps mean (min) | aliased visited |"
+        + (" capped |" if plateau else ""),
+        "|---|---|"
+        + ("---|---|" if axes else "")
+        + "---|---|---|---|---|---|---|"
+        + ("---|" if plateau else ""),
     ]
     for s in summary:
         mark = "*" if s["past"] == s["units"] - 1 else ""
@@ -191,6 +198,6 @@ def summary_markdown(rows: Iterable[dict[str, Any]]) -> str:
             f"| {s['units']} | {s['past']}{mark} | {cols}{s['seeds']} | {s['success_mean']:.1%}"
             f"{ci} [{s['success_min']:.1%}, {s['success_max']:.1%}] | "
             f"{s['reached_90']}/{s['seeds']} | {t90} | {s['greedy_success']}/{s['seeds']} | "
-            f"{steps} | {alias} |"
+            f"{steps} | {alias} |" + (f" {s['capped']}/{s['seeds']} |" if plateau else "")
         )
     return "\n".join(lines) + "\n"
