@@ -3,9 +3,10 @@
 #
 #   benchmarks/matched_study.sh [STAGE ...]     (default: every stage, in this order)
 #
-# Stages: fill n9 n11 n13 n15 pybullet9 pybullet11 fixed13 fixed15 report.  Each stage is
-# one resumable sweep: rerun a stage and it skips its finished cells; a killed stage loses
-# only the cells that were running.  Each prints its wall time and the load average.
+# Stages: fill n9 n11 n13 n15 n15cap pybullet9 pybullet11 fixed13 fixed15 report
+# (n15cap: N = 15, p = 14..15 again with the cap at 1,000,000 trials, into OUT/n15_cap1m).
+# Each stage is one resumable sweep: rerun a stage and it skips its finished cells; a
+# killed stage loses only the cells that were running.  Each prints its wall time and load.
 # OUT (default runs/matched) holds study/ (reduced engine) and pybullet/ (the engine check).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,17 +23,19 @@ stage() {
         n11) snake-bullet sweep --config $C "${common[@]}" --past matched --units 11 --goals body,fixed --out "$OUT/study" ;;
         n13) snake-bullet sweep --config $C "${common[@]}" --past matched --units 13 --goals body --out "$OUT/study" ;;
         n15) snake-bullet sweep --config $C "${common[@]}" --past 7..15 --units 15 --goals body --out "$OUT/study" ;;
+        n15cap) snake-bullet sweep --config $C "${common[@]/400000/1000000}" --past 14..15 --units 15 --goals body --out "$OUT/n15_cap1m" ;;
         pybullet9) snake-bullet sweep --config $P "${common[@]}" --past 6..10 --units 9 --goals body --out "$OUT/pybullet" ;;
         pybullet11) snake-bullet sweep --config $P "${common[@]}" --past 8..12 --units 11 --goals body --out "$OUT/pybullet" ;;
         fixed13) snake-bullet sweep --config $C "${common[@]}" --past 9..13 --units 13 --goals fixed --out "$OUT/study" ;;
         fixed15) snake-bullet sweep --config $C "${common[@]}" --past 11..15 --units 15 --goals fixed --out "$OUT/study" ;;
         report)
             python -m training.study.matched "$OUT/study/results.csv" --figures docs/figures
-            python -m training.study.matched "$OUT/study/results.csv" --compare "$OUT/pybullet/results.csv" ;;
+            python -m training.study.matched "$OUT/study/results.csv" --compare "$OUT/pybullet/results.csv"
+            python -m training.study.matched "$OUT/n15_cap1m/results.csv" ;;
         *) echo "matched_study.sh: unknown stage '$1'" >&2; exit 2 ;;
     esac
     stamp "$1" "$t0" >&2
 }
-for s in "${@:-fill n9 n11 n13 n15 pybullet9 pybullet11 fixed13 fixed15 report}"; do
+for s in "${@:-fill n9 n11 n13 n15 n15cap pybullet9 pybullet11 fixed13 fixed15 report}"; do
     for one in $s; do stage "$one"; done
 done

@@ -101,3 +101,16 @@ def test_the_sweep_summary_counts_capped_cells_of_a_plateau_sweep() -> None:
     assert table[2].endswith("| 1/2 |")
     fixed = [{**r, "budget": "fixed"} for r in rows]
     assert "capped" not in summary_markdown(fixed)  # fixed sweeps keep their table
+
+
+def test_replace_swaps_whole_groups() -> None:
+    from training.study.matched import replace_groups
+
+    old = [_row(15, 14, s, None) for s in range(3)] + [_row(15, 13, 0, 9_000)]
+    new = [_row(15, 14, s, 400_000, trials=1_000_000) for s in range(2)]
+    merged = replace_groups(old, new)
+    assert sorted((r["past"], r["seed"], r["trials"]) for r in merged) == [
+        (13, 0, 400_000),
+        (14, 0, 1_000_000),
+        (14, 1, 1_000_000),
+    ]  # the p = 14 group is the newer one whole, seed 2 of the old one included

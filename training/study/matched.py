@@ -16,6 +16,8 @@ three markdown tables for docs/results.md:
     python -m training.study.matched runs/matched/study/results.csv [--figures DIR]
     python -m training.study.matched runs/matched/study/results.csv \
         --compare runs/matched/pybullet/results.csv      # the engine check
+    python -m training.study.matched runs/matched/study/results.csv \
+        --replace runs/matched/n15_cap1m/results.csv     # N = 15, p = 14..15 at a higher cap
 
 The engine check pairs the cells both sweeps ran, seed by seed.
 """
@@ -44,6 +46,18 @@ def _groups(rows: Iterable[dict[str, Any]]) -> dict[Group, dict[int, list[dict[s
         key = (r["units"], r.get("encoding") or "", r.get("goal") or "")
         out.setdefault(key, {}).setdefault(r["past"], []).append(r)
     return out
+
+
+def replace_groups(
+    rows: Sequence[dict[str, Any]], newer: Sequence[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """``rows`` with every (N, p, encoding, goal) group that ``newer`` has taken from it."""
+
+    def key(r: dict[str, Any]) -> tuple[Any, ...]:
+        return (r["units"], r["past"], r.get("encoding") or "", r.get("goal") or "")
+
+    replaced = {key(r) for r in newer}
+    return [r for r in rows if key(r) not in replaced] + list(newer)
 
 
 def _interval(values: Sequence[float], fmt: str, scale: float = 1.0) -> str:
@@ -183,12 +197,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--figures", help="also draw the study's figures into this directory")
     parser.add_argument("--prefix", default="matched_", help="figure file name prefix")
     parser.add_argument(
+        "--replace",
+        action="append",
+        default=[],
+        help="another results.csv whose (N, p, encoding, goal) groups replace this one's "
+        "(e.g. the same cells rerun with a higher cap)",
+    )
+    parser.add_argument(
         "--compare",
         help="another engine's results.csv: print only the table of the cells both ran",
     )
     args = parser.parse_args(argv)
     try:
         rows = read_results(args.results)
+        for path in args.replace:
+            rows = replace_groups(rows, read_results(path))
         other = read_results(args.compare) if args.compare else None
     except SnakeBulletError as exc:
         print(f"matched: {exc}", file=sys.stderr)
