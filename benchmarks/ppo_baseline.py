@@ -289,19 +289,24 @@ def run_paper(run_dir: Path, units: int, engine: str, seed: int, trials: int, ca
     return finish(run_dir, meta, episodes)
 
 
-def run_random(
-    run_dir: Path, units: int, engine: str, seed: int, episodes_n: int, obs_mode: str, cache: Any
+def sample_episodes(
+    run_dir: Path,
+    env: Any,
+    choose: Any,
+    method: str,
+    meta: dict[str, Any],
+    seed: int,
+    episodes_n: int,
 ) -> dict:
-    """Uniform head actions from a seeded Generator: how close undirected search gets."""
-    env = make_env(train_config(units, engine, seed), obs_mode, 0.0, cache)
-    rng = np.random.default_rng(seed)
+    """``episodes_n`` episodes of ``choose(obs) -> action`` (never updated), recorded as a
+    run of ``method`` (the random and untrained-PPO baselines)."""
     started, cpu0, total = time.perf_counter(), time.process_time(), 0
     episodes: list[dict[str, Any]] = []
     try:
         for k in range(episodes_n):
-            env.reset(seed=seed + k)
+            obs, _ = env.reset(seed=seed + k)
             while True:
-                _, _, terminated, truncated, info = env.step(int(rng.integers(2)))
+                obs, _, terminated, truncated, info = env.step(choose(obs))
                 total += 1
                 if terminated or truncated:
                     stats = info["episode_stats"]
@@ -317,11 +322,9 @@ def run_random(
     finally:
         env.close()
     meta = {
-        "method": "random",
-        "variant": "random",
-        "units": units,
-        "engine": engine,
-        "obs_mode": obs_mode,
+        "method": method,
+        "variant": method,
+        **meta,
         "seed": seed,
         "budget": f"{episodes_n} episodes",
         "wall_s": time.perf_counter() - started,
@@ -330,6 +333,18 @@ def run_random(
         "greedy_steps": None,
     }
     return finish(run_dir, meta, episodes)
+
+
+def run_random(
+    run_dir: Path, units: int, engine: str, seed: int, episodes_n: int, obs_mode: str, cache: Any
+) -> dict:
+    """Uniform head actions from a seeded Generator: how close undirected search gets."""
+    env = make_env(train_config(units, engine, seed), obs_mode, 0.0, cache)
+    rng = np.random.default_rng(seed)
+    meta = {"units": units, "engine": engine, "obs_mode": obs_mode}
+    return sample_episodes(
+        run_dir, env, lambda _: int(rng.integers(2)), "random", meta, seed, episodes_n
+    )
 
 
 def require_sb3() -> None:
@@ -462,43 +477,17 @@ def run_untrained(
     from stable_baselines3 import PPO
 
     env = make_env(train_config(units, engine, seed), obs_mode, 0.0, cache)
-    started, cpu0, total = time.perf_counter(), time.process_time(), 0
-    episodes: list[dict[str, Any]] = []
     try:
         model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
-        for k in range(episodes_n):
-            obs, _ = env.reset(seed=seed + k)
-            while True:
-                action, _ = model.predict(obs, deterministic=False)
-                obs, _, terminated, truncated, info = env.step(int(action))
-                total += 1
-                if terminated or truncated:
-                    stats = info["episode_stats"]
-                    break
-            episodes.append(
-                {
-                    "episode": k + 1,
-                    **stats,
-                    "agent_steps": total,
-                    "wall_s": round(time.perf_counter() - started, 3),
-                }
-            )
-    finally:
+    except BaseException:
         env.close()
-    meta = {
-        "method": "untrained",
-        "variant": "untrained",
-        "units": units,
-        "engine": engine,
-        "obs_mode": obs_mode,
-        "seed": seed,
-        "budget": f"{episodes_n} episodes",
-        "wall_s": time.perf_counter() - started,
-        "cpu_s": time.process_time() - cpu0,
-        "greedy_outcome": None,
-        "greedy_steps": None,
-    }
-    return finish(run_dir, meta, episodes)
+        raise
+
+    def choose(obs: Any) -> int:
+        return int(model.predict(obs, deterministic=False)[0])
+
+    meta = {"units": units, "engine": engine, "obs_mode": obs_mode}
+    return sample_episodes(run_dir, env, choose, "untrained", meta, seed, episodes_n)
 
 
 def entropy_curve(progress: Path) -> list[tuple[int, float]]:
