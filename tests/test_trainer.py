@@ -233,15 +233,17 @@ def test_task_pose_composes_head_frame_displacements():
         assert task.pose == pytest.approx(pose, abs=1e-15)
 
 
-@pytest.mark.parametrize(
-    ("goal", "outcome", "steps"),
-    [
-        ((1.0, 1.0), PENALTY_DIRECTION, 2),
-        ((1.0, -1.0), PENALTY_DIRECTION, 2),
-        ((1.5, 0.0), SUCCESS, 1),
-        ((2.5, 0.0), SUCCESS, 2),
-    ],
-)
+#: Exactly ±90° continues and exactly 0.5 m succeeds: (goal, outcome, steps) from (0, 0, 0)
+#: moving 1 m per step, shared by the readable and the compiled loop's boundary tests.
+BOUNDARY_CASES = [
+    ((1.0, 1.0), PENALTY_DIRECTION, 2),
+    ((1.0, -1.0), PENALTY_DIRECTION, 2),
+    ((1.5, 0.0), SUCCESS, 1),
+    ((2.5, 0.0), SUCCESS, 2),
+]
+
+
+@pytest.mark.parametrize(("goal", "outcome", "steps"), BOUNDARY_CASES)
 def test_hot_loop_boundaries_match_the_task(goal, outcome, steps):
     """Exactly ±90° continues and exactly 0.5 m succeeds, in the trainer as in ReachTask."""
     config = learner_config(**{"task.start": (0.0, 0.0, 0.0), "task.goal": goal})
@@ -254,15 +256,7 @@ def test_hot_loop_boundaries_match_the_task(goal, outcome, steps):
     assert [r.outcome for r in results] == [None] * (steps - 1) + [outcome]
 
 
-@pytest.mark.parametrize(
-    ("goal", "outcome", "steps"),
-    [
-        ((1.0, 1.0), PENALTY_DIRECTION, 2),
-        ((1.0, -1.0), PENALTY_DIRECTION, 2),
-        ((1.5, 0.0), SUCCESS, 1),
-        ((2.5, 0.0), SUCCESS, 2),
-    ],
-)
+@pytest.mark.parametrize(("goal", "outcome", "steps"), BOUNDARY_CASES)
 def test_compiled_kernel_boundaries_match_the_task(goal, outcome, steps, monkeypatch):
     """The same boundaries in the compiled kernel: on a *pure* backend the trainer runs
     ``training/learner/kernel.py``, and every step lands exactly on 0.5 m or ±90°.
