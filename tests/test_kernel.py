@@ -32,7 +32,7 @@ TINY_BUDGET = 1e-9
 
 
 # -- float functions -------------------------------------------------------------------------
-@njit(cache=True)
+@njit  # not cached: numba's cache would keep a changed kernel function's old code
 def _hypot_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.empty(a.size)
     for i in range(a.size):
@@ -132,7 +132,7 @@ def test_the_other_float_functions_match_python():
         assert np.array_equal(_bits(row), _bits(ref))
 
 
-@njit(cache=True)
+@njit  # not cached: numba's cache would keep a changed kernel function's old code
 def _mod360_many(v: np.ndarray) -> np.ndarray:
     out = np.empty(v.size)
     for i in range(v.size):
@@ -152,7 +152,7 @@ def test_the_kernels_mod_360_is_pythons():
     assert np.array_equal(_bits(_mod360_many(v)), _bits([x % 360.0 for x in v.tolist()]))
 
 
-@njit(cache=True)
+@njit  # not cached: numba's cache would keep a changed kernel function's old code
 def _region_many(x, y, edges, keys, bands, goal_r):
     out = np.empty((2, x.size), dtype=np.int64)
     for i in range(x.size):
