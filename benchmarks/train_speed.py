@@ -1,6 +1,6 @@
 """Training speed of the paper config, each figure next to a reference timed in the same run.
 
-    python benchmarks/train_speed.py loop [--trials 20000] [--check-trials 2000]
+    python benchmarks/train_speed.py loop [--trials 20000] [--check-trials 2000] [--repeats 7]
     python benchmarks/train_speed.py process [--reference-tree DIR] [--repeats 3]
     python benchmarks/train_speed.py backends [--trials 20000] [--full-trials 200] [--jobs 2]
 
@@ -9,7 +9,9 @@ compiled kernel (training/learner/kernel.py) against the pure-Python inlined loo
 replaced, which is kept below as the reference workload; both must give the same
 history and Q-table.  Then the paper-config check: the first ``--check-trials``
 trials of the kernel against the readable ReachTask loop on the same cached
-primitives, per-trial outcome, steps, return and the Q-table's bytes.
+primitives, per-trial outcome, steps, return and the Q-table's bytes.  The filled-table
+figure runs ``--repeats`` times, each beside its own reference, and gives the median ratio
+(the reference alone varies by 20% between runs on a shared machine).
 
 ``process``: a whole warm ``snake-bullet train`` of the paper config as a fresh
 process (import, numba's on-disk cache, 41 checkpoints, results, figures), and the
@@ -233,7 +235,8 @@ def loop_mode(args: argparse.Namespace) -> None:
     ):
         bare = reference_rate()
         trainer, elapsed = _timed(config, args.cache_dir, run)
-        stops = trainer._loop.stops if trainer._loop is not None else 0
+        loop = trainer._loop
+        stops = f"{loop.stops:,} ({loop.replays} replays)" if loop is not None else "0"
         rows.append((label, elapsed, sum(trainer.history.steps), _digest(trainer), bare, stops))
     steps = rows[0][2]
     ref = min(r[1] for r in rows if r[0].startswith("inlined"))
@@ -251,27 +254,35 @@ def loop_mode(args: argparse.Namespace) -> None:
         rate, ratio = n / elapsed, ref / elapsed
         print(
             f"| {label} | {elapsed:.2f} s | {rate:,.0f} | {ratio:.1f}x | {bare:,.0f}/s "
-            f"| {rate / bare:.3f} | {stops:,} | {digest} |"
+            f"| {rate / bare:.3f} | {stops} | {digest} |"
         )
     same = len({r[3] for r in rows}) == 1
     print(f"identical histories and Q-tables: {same}")
     with Trainer(config, cache_dir=args.cache_dir) as trainer:  # the kernel alone
         trainer.run_trials(args.trials)
-        for _ in range(2):  # filled tables: the next trials, twice, each beside the reference
+        ratios = []
+        for _ in range(args.repeats):  # filled tables: the next trials, each beside the reference
             bare = reference_rate()
-            before, stops = sum(trainer.history.steps), trainer._loop.stops  # type: ignore[union-attr]
+            loop = trainer._loop
+            assert loop is not None
+            before, stops0, replays0 = sum(trainer.history.steps), loop.stops, loop.replays
             start = time.perf_counter()
             trainer.run_trials(args.trials)
             elapsed = time.perf_counter() - start
             more = sum(trainer.history.steps) - before
-            stops = trainer._loop.stops - stops  # type: ignore[union-attr]
+            ratios.append(more / elapsed / bare)
             print(
                 f"kernel, {args.trials} more trials on filled tables: {more:,} steps in "
-                f"{elapsed:.2f} s, {more / elapsed:,.0f} steps/s ({stops} returns to Python); "
-                f"reference {bare:,.0f}/s, ratio {more / elapsed / bare:.3f} (the same loop in a "
-                f"function: {reference_rate(local=True):,.0f}/s); load "
-                f"{os.getloadavg()[0]:.1f}"
+                f"{elapsed:.2f} s, {more / elapsed:,.0f} steps/s ({loop.stops - stops0} returns "
+                f"to Python, {loop.replays - replays0} fast-pose replays); reference "
+                f"{bare:,.0f}/s, ratio {ratios[-1]:.3f} (the same loop in a function: "
+                f"{reference_rate(local=True):,.0f}/s); load {os.getloadavg()[0]:.1f}"
             )
+        ratios.sort()
+        print(
+            f"filled tables, {len(ratios)} runs: ratio median {ratios[len(ratios) // 2]:.3f}, "
+            f"range {ratios[0]:.3f}-{ratios[-1]:.3f}"
+        )
 
     # The paper-config check against the readable loop (ReachTask on the same primitives).
     n = args.check_trials
