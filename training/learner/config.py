@@ -38,10 +38,11 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 GOAL_SCALINGS = ("fixed", "body")
 #: Most trials of one run, and of any count of trials or episodes (``--trials``,
 #: ``--checkpoint-every``, ``--episodes``, ``--aliasing-episodes``,
-#: ``--whole-body-trials``): 50 times the paper's 20,000.  The history keeps a row per
-#: trial (about 50 MB here); ``--trials 1000000000`` used to start a run of weeks whose
+#: ``--whole-body-trials``): 100 times the paper's 20,000, enough for p = 16 at N = 15
+#: (about 1.5 million trials to settle; docs/results.md).  The history keeps a row per
+#: trial (about 100 MB here); ``--trials 1000000000`` used to start a run of weeks whose
 #: history could not fit in memory.
-MAX_TRIALS = 1_000_000
+MAX_TRIALS = 2_000_000
 
 
 def _finite(name: str, value: object) -> float:
