@@ -80,7 +80,7 @@ F_X, F_Y, F_YAW, F_RETURN, F_C, F_S, F_EXY, F_ECS = range(8)
 (P_R_GOAL, P_R_DIR, P_R_JOINT, P_ALPHA, P_GAMMA, P_TEMP, P_GOAL_KEY) = range(7, 14)
 P_DIST_ROOM, P_DIST_FLOOR = 14, 15
 (S_ACTIONS, S_MAX_STEPS, S_PAST, S_WRAP, S_ROOT, S_STRIDE_D, S_STRIDE_R, S_START) = range(8)
-S_HASH, S_MASK, S_FAST_DIR, S_FAST_POSE = 8, 9, 10, 11
+S_HASH, S_MASK, S_FAST_POSE = 8, 9, 10
 
 #: Relative half-width of the band around each squared distance edge (and the squared goal
 #: radius) inside which the goal distance is computed exactly; outside it the squared
@@ -228,7 +228,7 @@ def _replay(
     far inside its band: the squared distance moves by at most ``4 e_xy sqrt(d² + c²)``
     (``c`` the smallest critical distance), against ``BAND c² / 2`` (``P_DIST_ROOM``), and
     the direction by ``sqrt(2) e_xy / d + 2 e_cs`` radians, against ``DIR_BAND / 2``
-    (``DIR_ROOM`` and ``DIR_BAND / 16``).  Otherwise this replay gives the readable pose and
+    (``DIR_ROOM`` and ``e_cs <= DIR_BAND / 8``).  Otherwise this replay gives the readable pose and
     the trial goes on the readable way: the same decisions, in every case.
     """
     x, y, yaw = x0, y0, yaw0
@@ -283,9 +283,11 @@ def _direction_region(
     (``limits[2]``); the head's normal (``u`` near 0), a large or non-finite heading, and
     the rest go the readable way.
     """
+    if not -YAW_MAX < yaw < YAW_MAX:
+        return -1, 0
     margin = DIR_BAND * (abs(u) + abs(v))
-    if not (u > margin and -YAW_MAX < yaw < YAW_MAX):
-        if u < -margin and limits[2] != 0.0 and -YAW_MAX < yaw < YAW_MAX:
+    if not u > margin:
+        if u < -margin and limits[2] != 0.0:
             return 1, 0  # behind the head, beyond ±90° >= the limit
         return -1, 0
     t = v / u
@@ -348,7 +350,7 @@ def run_kernel(
     steps, in_trial, di, done = ints[I_STEPS], ints[I_IN_TRIAL], ints[I_DRAW], ints[I_DONE]
     traced = ints[I_TRACE]
     x, y, yaw, ret = floats[F_X], floats[F_Y], floats[F_YAW], floats[F_RETURN]
-    fast_dir, unit_temp = sizes[S_FAST_DIR] != 0, temp == 1.0
+    unit_temp = temp == 1.0
     dist_room, dist_floor = params[P_DIST_ROOM], params[P_DIST_FLOOR]
     c0, s0 = math.cos(yaw0), math.sin(yaw0)
     # The heading's cosine and sine, carried from step to step, and the error bounds of the
@@ -468,11 +470,11 @@ def run_kernel(
                 d_bin, reached = _bin(d_keys, d2), d2 < goal_key
             penalty, r_bin = -1, 0
             if not reached:
-                if fast_dir:  # the goal in the old heading's frame, turned by dth
-                    u_o, v_o = c_old * dxg + s_old * dyg, c_old * dyg - s_old * dxg
-                    cd, sd = displacement[pair, 3], displacement[pair, 4]
-                    u_h, v_h = cd * u_o + sd * v_o, cd * v_o - sd * u_o
-                    penalty, r_bin = _direction_region(u_h, v_h, yaw, t_edges, critical, limits)
+                # the goal in the old heading's frame, turned by dth
+                u_o, v_o = c_old * dxg + s_old * dyg, c_old * dyg - s_old * dxg
+                cd, sd = displacement[pair, 3], displacement[pair, 4]
+                u_h, v_h = cd * u_o + sd * v_o, cd * v_o - sd * u_o
+                penalty, r_bin = _direction_region(u_h, v_h, yaw, t_edges, critical, limits)
                 if penalty < 0:  # the readable chain (encoding.goal_observation)
                     if not exact:
                         x, y, _, c, sn, c_old, s_old = _replay(
@@ -527,17 +529,36 @@ def run_kernel(
     return status
 
 
+def _critical_distances(edges: tuple[float, ...], goal_r: float) -> list[float] | None:
+    """The positive edges and the radius, the radius last; ``None`` when a square would not
+    lie far inside ``[D2_MIN, D2_MAX]`` (then every distance is computed exactly)."""
+    critical = [c for c in (*edges, goal_r) if c > 0.0]
+    if any(not D2_MIN < c * c * (1.0 - BAND) < c * c * (1.0 + BAND) < D2_MAX for c in critical):
+        return None
+    return critical
+
+
 def distance_keys(edges: tuple[float, ...], goal_r: float) -> tuple[np.ndarray, np.ndarray]:
     """The squared distance edges (``-1`` for an edge at or below 0) and the bands
     ``c² (1 ± BAND)`` of :func:`_distance_region`, the goal radius's last; no band (every
     distance exact) when a critical value's square would not be far inside the range."""
     keys = np.array([e * e if e > 0.0 else -1.0 for e in edges], dtype=np.float64)
-    critical = [c for c in (*edges, goal_r) if c > 0.0]
-    if any(not D2_MIN < c * c * (1.0 - BAND) < c * c * (1.0 + BAND) < D2_MAX for c in critical):
+    critical = _critical_distances(edges, goal_r)
+    if critical is None:
         bands = np.array([[0.0, np.inf]])  # covers every d2: always exact
     else:
         bands = np.array([[c * c * (1.0 - BAND), c * c * (1.0 + BAND)] for c in critical])
     return keys, bands
+
+
+def distance_room(edges: tuple[float, ...], goal_r: float) -> tuple[float, float] | None:
+    """``(P_DIST_ROOM, P_DIST_FLOOR)`` of the fast pose (:func:`_replay`), from the smallest
+    critical distance; ``None`` where no distance is decided squared (no fast pose)."""
+    critical = _critical_distances(edges, goal_r)
+    if not critical:
+        return None
+    c_min = min(critical)
+    return (BAND * c_min * c_min / 8.0) ** 2, c_min * c_min
 
 
 def direction_keys(
@@ -617,18 +638,15 @@ class CompiledLoop:
                 start,
                 0,
                 wrap - 1 if wrap & (wrap - 1) == 0 else -1,
-                1,
                 0,
             ],
             dtype=np.int64,
         )
         self.d_edges = np.array(encoder.distance_edges, dtype=np.float64)
         self.d_keys, self.bands = distance_keys(encoder.distance_edges, task.goal_radius)
-        critical = [c for c in (*encoder.distance_edges, task.goal_radius) if c > 0.0]
-        if critical and math.isfinite(self.bands[0, 1]):  # else every distance is exact
-            c_min = min(critical)
-            self.params[P_DIST_ROOM] = (BAND * c_min * c_min / 8.0) ** 2
-            self.params[P_DIST_FLOOR] = c_min * c_min
+        room = distance_room(encoder.distance_edges, task.goal_radius)
+        if room is not None:
+            self.params[P_DIST_ROOM], self.params[P_DIST_FLOOR] = room
             self.sizes[S_FAST_POSE] = 1
         self.path = np.zeros(task.max_steps, dtype=np.int64)
         self.r_edges = np.array(encoder.direction_edges, dtype=np.float64)
@@ -710,8 +728,9 @@ class CompiledLoop:
                         self._store(pair, delta)
 
     def _store(self, pair: int, delta: tuple[float, float, float]) -> None:
-        """A pair's displacement, with the rotation by its heading change that
-        :func:`_direction_region` applies (an approximation it bounds, never a result)."""
+        """A pair's displacement, with the rotation by its heading change that the fast pose
+        (:func:`_turn`) and the direction's frame apply (approximations the kernel bounds,
+        never a result)."""
         dx, dy, dyaw = delta
         self.displacement[pair] = (dx, dy, dyaw, math.cos(dyaw), math.sin(dyaw))
         self.known[pair] = 1
