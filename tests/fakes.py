@@ -118,3 +118,17 @@ def steering_trainer(
     trainer = Trainer(config, backend=backend)
     backend.graph = trainer.graph
     return trainer, backend
+
+
+def assert_same_run(a: Trainer, b: Trainer) -> None:
+    """Two trainers ran the same trials: history, Q-table kind and bytes, and the place in
+    the uniform stream (the compiled loop against the readable one, bit for bit)."""
+    assert a.history.outcome == b.history.outcome
+    assert a.history.steps == b.history.steps
+    assert a.history.returns == b.history.returns
+    assert a.qtable.kind == b.qtable.kind
+    qa, qb = a.qtable.to_arrays(), b.qtable.to_arrays()
+    assert qa.keys() == qb.keys()
+    for k in qa:
+        assert qa[k].dtype == qb[k].dtype and qa[k].tobytes() == qb[k].tobytes()
+    assert a.state_arrays()[1]["draw_index"] == b.state_arrays()[1]["draw_index"]

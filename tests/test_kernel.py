@@ -17,7 +17,13 @@ import math
 
 import numpy as np
 import pytest
-from fakes import SteeringBackend, constant_backend, learner_config, steering_trainer
+from fakes import (
+    SteeringBackend,
+    assert_same_run,
+    constant_backend,
+    learner_config,
+    steering_trainer,
+)
 from numba import njit
 
 from snake_bullet.errors import ConfigError
@@ -223,18 +229,6 @@ def _pair(config, gain=0.3):
     return _trainer(config, True, gain), _trainer(config, False, gain)
 
 
-def _assert_same(a: Trainer, b: Trainer) -> None:
-    assert a.history.outcome == b.history.outcome
-    assert a.history.steps == b.history.steps
-    assert a.history.returns == b.history.returns
-    assert a.qtable.kind == b.qtable.kind
-    qa, qb = a.qtable.to_arrays(), b.qtable.to_arrays()
-    assert qa.keys() == qb.keys()
-    for k in qa:
-        assert qa[k].dtype == qb[k].dtype and qa[k].tobytes() == qb[k].tobytes()
-    assert a.state_arrays()[1]["draw_index"] == b.state_arrays()[1]["draw_index"]
-
-
 CASES = {
     # name: (overrides, trials)
     "N2-p0": ({"robot.units": 2, "encoding.past": 0, "task.goal": (-1.0, 1.0)}, 400),
@@ -270,7 +264,7 @@ def test_kernel_matches_the_readable_loop(case):
     readable.run_trials(trials // 2)
     compiled.run_trials(trials - trials // 2)  # a second call continues the same state
     readable.run_trials(trials - trials // 2)
-    _assert_same(compiled, readable)
+    assert_same_run(compiled, readable)
     assert len(set(compiled.history.outcome)) >= 3  # goals, penalties and timeouts occur
     if "sparse" in case:
         assert compiled.qtable.kind == "sparse"
@@ -302,7 +296,7 @@ def test_kernel_goal_distance_is_cpythons_at_the_radius(goal):
         trainer.run_trials(3)
         results.append(trainer)
     assert results[0].history.outcome == [PENALTY_DIRECTION] * 3
-    _assert_same(*results)
+    assert_same_run(*results)
 
 
 def test_kernel_crosses_uniform_blocks_mid_trial():
@@ -313,7 +307,7 @@ def test_kernel_crosses_uniform_blocks_mid_trial():
     ends = np.cumsum(compiled.history.steps)
     assert ends[-1] > 1 << 16 and (1 << 16) not in ends  # mid-trial
     assert compiled.state_arrays()[1]["draw_index"] == ends[-1] - (1 << 16)
-    _assert_same(compiled, readable)
+    assert_same_run(compiled, readable)
 
 
 @pytest.mark.parametrize("units", [3, 5])
@@ -386,7 +380,7 @@ def test_lazy_misses_equal_a_prefilled_table():
     full._loop = loop
     full.run_trials(300)
     assert loop.stops <= 3  # only new uniform blocks
-    _assert_same(lazy, full)
+    assert_same_run(lazy, full)
 
 
 def test_real_cache_miss_mid_run_equals_prefilled(tmp_path):
@@ -415,13 +409,13 @@ def test_real_cache_miss_mid_run_equals_prefilled(tmp_path):
         one.learn()
         # Expanding ahead simulates nothing more, nothing sooner.
         assert list(one.backend.cache.entries) == simulated  # type: ignore[attr-defined]
-    _assert_same(cold, one)
+    assert_same_run(cold, one)
     with Trainer(config, cache_dir=str(tmp_path / "warm")) as warm:
         prefill_cache(warm, jobs=1)
         assert warm.backend.primitives_simulated == 0
         warm.learn()
         assert warm.backend.primitives_simulated == 0
-    _assert_same(cold, warm)
+    assert_same_run(cold, warm)
 
 
 def test_hash_table_grows_mid_trial_and_keeps_its_entries():
@@ -430,7 +424,7 @@ def test_hash_table_grows_mid_trial_and_keeps_its_entries():
     compiled.run_trials(200)
     readable.run_trials(200)
     assert compiled.qtable.hash.keys.size >= 2 * len(compiled.qtable.hash) > 1000
-    _assert_same(compiled, readable)
+    assert_same_run(compiled, readable)
 
 
 @pytest.mark.parametrize("budget", [256.0, TINY_BUDGET])
@@ -444,7 +438,7 @@ def test_compiled_checkpoint_resume_is_exact(budget):
     resumed, _ = steering_trainer(config, gain=0.3)
     resumed.load_state_arrays(arrays, meta)
     resumed.run_trials(270)
-    _assert_same(whole, resumed)
+    assert_same_run(whole, resumed)
 
 
 def test_a_checkpoint_in_the_older_format_resumes_exactly():
@@ -473,7 +467,7 @@ def test_a_checkpoint_in_the_older_format_resumes_exactly():
     third, _ = steering_trainer(config, gain=0.3)
     third.load_state_arrays(arrays, meta)
     third.run_trials(265)
-    _assert_same(whole, third)
+    assert_same_run(whole, third)
 
 
 def test_stop_request_is_honoured_between_slices():
@@ -539,7 +533,7 @@ def test_kernel_matches_the_readable_loop_on_a_real_cache(tmp_path, units, past)
         reference.learn()
         assert reference._loop is None and compiled._loop is not None
         assert reference.backend.primitives_simulated == 0  # all read from the same file
-    _assert_same(compiled, reference)
+    assert_same_run(compiled, reference)
     # Direction penalties occur (only the integrated head pose can cause them), and so do
     # joint penalties and timeouts; a random-ish N <= 5 gait rarely reaches a goal here.
     assert {PENALTY_DIRECTION, 2, 3} <= set(compiled.history.outcome)

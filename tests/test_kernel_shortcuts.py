@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from fakes import constant_backend, learner_config
+from fakes import assert_same_run, constant_backend, learner_config
 from numba import njit
 
 from snake_bullet.poses import compose
@@ -234,15 +234,6 @@ def _readable_pair(config, backend_factory, trials):
     return runs
 
 
-def _assert_same(a: Trainer, b: Trainer) -> None:
-    assert a.history.outcome == b.history.outcome
-    assert a.history.steps == b.history.steps
-    assert a.history.returns == b.history.returns
-    qa, qb = a.qtable.to_arrays(), b.qtable.to_arrays()
-    assert qa.keys() == qb.keys()
-    assert all(qa[k].tobytes() == qb[k].tobytes() for k in qa)
-
-
 @pytest.mark.parametrize("edge", [1.0, 1.5, 2.0])
 def test_a_goal_on_a_distance_edge_replays_and_ends_the_readable_way(edge):
     """A head that does not move, the goal exactly on a distance edge ahead:
@@ -258,7 +249,7 @@ def test_a_goal_on_a_distance_edge_replays_and_ends_the_readable_way(edge):
     compiled, readable = _readable_pair(
         config, lambda pure: constant_backend((0.0, 0.0, 0.0), pure=pure), 5
     )
-    _assert_same(compiled, readable)
+    assert_same_run(compiled, readable)
     assert compiled._loop is not None and compiled._loop.replays == 5
 
 
@@ -281,6 +272,6 @@ def test_long_trials_leave_the_fast_pose_and_stay_exact():
     compiled, readable = _readable_pair(
         config, lambda pure: constant_backend((0.01, 0.0, 0.0), pure=pure), 3
     )
-    _assert_same(compiled, readable)
+    assert_same_run(compiled, readable)
     assert max(compiled.history.steps) > 5_000
     assert compiled._loop is not None and 0 < compiled._loop.replays <= 3
