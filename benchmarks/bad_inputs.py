@@ -193,7 +193,7 @@ CASES: tuple[Case, ...] = (
            "argument --trials: expected at most 2,000,000", "--trials", HUGE),
     _flags("checkpoint-every-huge", "--checkpoint-every 10^9",
            "argument --checkpoint-every: expected at most 2,000,000", "--checkpoint-every", HUGE),
-    _flags("full-units-1000", "--backend full --units 1000 (more solver iterations per "
+    _flags("full-units-1000", "--backend continuous --units 1000 (more solver iterations per "
            "substep than a step may take; refused before its URDF)", "solver iterations",
            "--backend", "full", "--units", "1000"),
     # -- config values -------------------------------------------------------------------
@@ -244,7 +244,7 @@ CASES: tuple[Case, ...] = (
             **{"physics.friction": "ice"}),
     _config("backend-unknown", "unknown backend", "backend", backend="gpu"),
     Case("cache-native", "--backend cached with native friction", _train("--backend", "cached"),
-         {"bad.toml": tiny_toml(**{"physics.friction": "native"})}, expect="--backend full"),
+         {"bad.toml": tiny_toml(**{"physics.friction": "native"})}, expect="--backend continuous"),
     _config("key-typo", "unknown key (typo)", "did you mean 'trials'",
             **{"learning.trials": None, "learning.trails": 5}),
     _config("section-typo", "unknown section (typo)", "did you mean 'robot'",
@@ -380,7 +380,7 @@ CASES: tuple[Case, ...] = (
          "2", "--cache-dir", "afile"), {"afile": "x"}, expect="is a file"),
     Case("cache-info-native", "cache info: native friction has no cache", ("cache", "info",
          "--config", "bad.toml", "--cache-dir", CACHE),
-         {"bad.toml": tiny_toml(**{"physics.friction": "native"})}, expect="--backend full"),
+         {"bad.toml": tiny_toml(**{"physics.friction": "native"})}, expect="--backend continuous"),
     # -- baselines -----------------------------------------------------------------------
     Case("baselines-out-unwritable", "baselines: --out cannot be created", ("baselines",
          "--units", "2", "--trials", "5", "--cache-dir", CACHE, "--out",

@@ -43,6 +43,7 @@ from snake_bullet.cache.primitive import simulate_primitive
 from snake_bullet.fidelity import random_in_limit_actions
 from snake_bullet.poses import wrap_angle
 from snake_bullet.propagation import ShapeGraph
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import make_world, require_engine
 from snake_bullet.storage import atomic_write_text
@@ -87,7 +88,7 @@ def walk_pairs(units: int, count: int, seed: int = 0) -> list[tuple[tuple[int, .
 
 def simulate_all(units: int, physics: PhysicsConfig, pairs: list[Any]) -> tuple[list[Any], float]:
     """Every pair's primitive from one world of ``physics``'s engine; ms per primitive."""
-    with make_world(units, physics=physics) as world:
+    with make_world(Body(units=units, physics=physics)) as world:
         simulate_primitive(world, *pairs[0], COAST)  # compile / warm up once
         start = time.process_time()
         values = [simulate_primitive(world, s, t, COAST) for s, t in pairs]

@@ -1,7 +1,7 @@
-"""The cached backend against ``--backend full`` at long chain lengths.
+"""The cached backend against ``--backend continuous`` at long chain lengths.
 
 For every N in ``--units`` (default 11, 13, 15): 100 random in-limit head actions
-(seed N, as in ``tests/test_fidelity.py``), run continuously on the full backend and
+(seed N, as in ``tests/test_fidelity.py``), run continuously on the continuous backend and
 composed from primitives of a fresh cache.  Prints the worst head-position and yaw error
 over the run, against the 1 cm / 1° target, the distance travelled, and the wall time
 of each part.  N = 11 is also a test (``tests/test_fidelity.py``).
@@ -27,9 +27,10 @@ import numpy as np
 from snake_bullet.backends import CachedBackend
 from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.cache.primitive import DEFAULT_VALIDITY, Validity
-from snake_bullet.fidelity import composition_error, full_head_poses, random_in_limit_actions
+from snake_bullet.fidelity import composition_error, continuous_head_poses, random_in_limit_actions
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 
 START = (0.0, 0.0, math.pi)
@@ -42,10 +43,10 @@ def compare(
     graph = ShapeGraph((0,) * units, (-5, 5), 25)
     actions = random_in_limit_actions(graph, steps, np.random.default_rng(units))
     started = time.perf_counter()
-    reference = full_head_poses(spec, units, physics, graph, actions, START)
+    reference = continuous_head_poses(Body(spec, units, physics), graph, actions, START)
     full_s = time.perf_counter() - started
     started = time.perf_counter()
-    cache = PrimitiveCache(spec, units, physics, cache_dir, validity)
+    cache = PrimitiveCache(Body(spec, units, physics), cache_dir, validity)
     cached = CachedBackend(cache, graph)
     try:
         worst_pos, worst_yaw = composition_error(cached, graph, actions, reference)

@@ -44,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive  # noqa: E402
 from snake_bullet.propagation import ShapeGraph, reachable_pair_count  # noqa: E402
+from snake_bullet.sim.body import Body  # noqa: E402
 from snake_bullet.sim.config import PhysicsConfig  # noqa: E402
 from training.learner.config import load_config  # noqa: E402
 
@@ -74,10 +75,10 @@ def _timed_ms(
 ) -> float:
     """Mean ms of ``simulate_primitive`` over ``pairs``, serially, on one fresh world
     (the paper config's physics unless ``physics`` is given)."""
-    from snake_bullet.sim.world import World
+    from snake_bullet.sim.bullet_world import BulletWorld
 
     config = load_config(PAPER, **{"robot.units": units})
-    world = World(units, config.robot.spec, physics or config.physics)
+    world = BulletWorld(units, config.robot.spec, physics or config.physics)
     try:
         if warm_up:
             simulate_primitive(world, *pairs[0], COAST)
@@ -165,7 +166,7 @@ def part_scaling(
         total = reachable_pair_count(task.shape(n), task.actions_deg, task.joint_limit_deg)
         with tempfile.TemporaryDirectory() as scratch:
             tmp = str(keep) if keep is not None else scratch
-            key = physics_key(config.robot.spec, n, config.physics, DEFAULT_VALIDITY)
+            key = physics_key(Body(config.robot.spec, n, config.physics), DEFAULT_VALIDITY)
             existing = cache_file(Path(tmp), n, key)
             if existing.exists():
                 print(f"| {n} | refused: {existing} exists, so the run would not be cold |||||")

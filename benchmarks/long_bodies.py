@@ -29,6 +29,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from snake_bullet.cache.primitive import simulate_primitive
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import make_world
 from training.cli import main
@@ -44,7 +45,7 @@ PARTS = {
 def reference_ms() -> float:
     """Mean ms of 5 PyBullet default N = 9 primitives (a straight start's first steps)."""
     pairs = [((0,) * 9, (5,) + (0,) * 8), ((5,) + (0,) * 8, (10, 5) + (0,) * 7)] * 3
-    with make_world(9, physics=PhysicsConfig()) as world:
+    with make_world(Body(units=9, physics=PhysicsConfig())) as world:
         simulate_primitive(world, *pairs[0], 0.1)
         start = time.perf_counter()
         for shape, target in pairs[1:]:

@@ -33,9 +33,9 @@ _WORLD: dict[str, object] = {}
 
 
 def _init(units: int) -> None:
-    from snake_bullet.sim.world import World
+    from snake_bullet.sim.bullet_world import BulletWorld
 
-    _WORLD["world"] = World(units)
+    _WORLD["world"] = BulletWorld(units)
 
 
 def _difference(key: Key) -> list[float]:

@@ -38,8 +38,8 @@ from snake_bullet.rollout import (
     heading_spread,
     plan_targets,
 )
+from snake_bullet.sim.bullet_world import BulletWorld
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.world import World
 from snake_bullet.storage import atomic_write_text
 
 HZ = (120.0, 240.0, 480.0, 960.0)
@@ -53,7 +53,7 @@ def measure(units: int, actions: str, physics: PhysicsConfig) -> dict[str, Any]:
     """One rollout with per-step diagnostics (residual speed, tracking error)."""
     plan = plan_targets(units, actions)
     started = time.perf_counter()
-    with World(units, physics=physics) as world:
+    with BulletWorld(units, physics=physics) as world:
         start = world.head_pose()
         yaw, previous = start[2], start[2]
         residual, tracking, tilt = [], [], 0.0
@@ -94,7 +94,7 @@ def _slip_speeds(
     """|tangential| and |lateral| speed of every link after every substep of a rollout."""
     tangential: list[float] = []
     lateral: list[float] = []
-    with World(units, physics=physics) as world:
+    with BulletWorld(units, physics=physics) as world:
         client, body, joints = world.client, world.body, list(range(units))
         step = world._step  # diagnostic hook around the world's stepSimulation
 

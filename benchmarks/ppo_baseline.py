@@ -43,8 +43,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import gymnasium
 import numpy as np
+
+from training.learners.ppo import make_env
 
 #: One line for a missing extra; the script exits 2 after it.
 MISSING_SB3 = (
@@ -54,7 +55,6 @@ MISSING_SB3 = (
 )
 #: Rolling window (episodes) of the success curves and of "steps to X%", for every method.
 WINDOW = 100
-ENV_ID = "SnakeBullet/Reach-v0"
 OUTCOME_NAMES = ("success", "penalty_direction", "penalty_joint", "timeout")
 
 
@@ -176,52 +176,7 @@ def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-# -- the env -----------------------------------------------------------------------------
-def make_env(config: Any, obs_mode: str, shaping: float, cache_dir: str | None) -> Any:
-    """One ``SnakeBullet/Reach-v0`` with the paper's 400-step cap, wrapped to record
-    each episode and (``shaping > 0``) to add the progress term to the reward."""
-    import snake_bullet  # noqa: F401  (registers the env)
-
-    env = gymnasium.make(ENV_ID, config=config, obs_mode=obs_mode, cache_dir=cache_dir)
-    return EpisodeRecorder(env, shaping)
-
-
-class EpisodeRecorder(gymnasium.Wrapper):
-    """Tracks the head's closest approach to the goal centre and the unshaped return,
-    puts them into the last step's ``info["episode_stats"]``, and passes on a small
-    info (SB3's DummyVecEnv deep-copies every step's infos)."""
-
-    def __init__(self, env: Any, shaping: float) -> None:
-        super().__init__(env)
-        self.shaping = shaping
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        self._last = self._closest = info["distance"]
-        self._return, self._length = 0.0, 0
-        return obs, {"is_success": False}
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        distance = info["distance"]
-        self._closest = min(self._closest, distance)
-        self._return += reward
-        self._length += 1
-        shaped = reward + self.shaping * (self._last - distance)
-        self._last = distance
-        small: dict[str, Any] = {"is_success": info["is_success"]}
-        if terminated or truncated:
-            outcome = info["outcome"] or "timeout"  # TimeLimit truncates outside the env
-            small["episode_stats"] = {
-                "outcome": outcome,
-                "length": self._length,
-                "closest_m": self._closest,
-                "final_m": distance,
-                "return": self._return,
-            }
-        return obs, shaped, terminated, truncated, small
-
-
+# -- the env: training/learners/ppo.py (the one home of PPO) --------------------------
 # -- runs ----------------------------------------------------------------------------------
 def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
     if not rows:
@@ -368,10 +323,10 @@ def run_ppo(
 ) -> dict:
     """Train one PPO run for ``steps`` agent steps; record every episode and the policy
     entropy per update; then one greedy (deterministic) rollout from the fixed start."""
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from training.learners.ppo import PPOLearner
 
     extra = variant.encoding if obs_mode == "paper" else {}
     config = train_config(units, engine, seed, extra)
@@ -393,22 +348,26 @@ def run_ppo(
                     )
             return True
 
-    def factory() -> Callable[[], Any]:
-        return lambda: make_env(config, obs_mode, variant.shaping, cache)
-
-    vec = DummyVecEnv([factory() for _ in range(variant.n_envs)])
+    learner = PPOLearner(
+        config,
+        cache,
+        obs_mode=obs_mode,
+        n_envs=variant.n_envs,
+        ppo=variant.ppo,
+        shaping=variant.shaping,
+    )
     try:
-        model = PPO("MlpPolicy", vec, seed=seed, device="cpu", verbose=0, **variant.ppo)
-        model.set_logger(configure(str(run_dir), ["csv"]))
-        model.learn(total_timesteps=steps, callback=Record())
+        learner.model.set_logger(configure(str(run_dir), ["csv"]))
+        learner.fit(steps, callback=Record())
+        model = learner.model
         # SB3 writes an update's values at the next rollout: write the last one too.
         model.logger.record("time/total_timesteps", model.num_timesteps)
         model.logger.dump(model.num_timesteps)
         model.save(run_dir / "model.zip")
+        train_wall = time.perf_counter() - started
+        greedy = learner.greedy_rollout()
     finally:
-        vec.close()
-    train_wall = time.perf_counter() - started
-    greedy = greedy_rollout(model, config, obs_mode, seed, cache)
+        learner.close()
     entropy = entropy_curve(run_dir / "progress.csv")
     meta = {
         "method": "ppo",

@@ -10,7 +10,7 @@ every iteration the physics grants it; at rest it stops after a few).  The rest 
 primitive (the reload, the friction forces and the motor commands, in Python) is the
 ``other`` column.
 
-A reference workload is timed in the same run (a 200-step ``--backend full`` rollout at
+A reference workload is timed in the same run (a 200-step ``--backend continuous`` rollout at
 N = 9): compare ratios, not milliseconds.
 
 Usage::
@@ -27,14 +27,14 @@ from typing import Any
 from validity import reference_ms, sample_pairs
 
 from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive
-from snake_bullet.sim.world import World
+from snake_bullet.sim.bullet_world import BulletWorld
 
 PHASES = ("settle", "move", "hold", "coast")
 
 
 def measure(units: int, sample: int) -> dict[str, Any]:
     pairs = sample_pairs(units, sample)
-    world = World(units)
+    world = BulletWorld(units)
     physics = world.physics
     substeps = {
         "settle": round(physics.settle_duration * physics.hz),

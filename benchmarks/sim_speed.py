@@ -3,11 +3,11 @@
 Modes, all on the same N-unit snake and the same ground:
 
 - ``bare``: ``client.stepSimulation()`` in a loop (no servo command, no friction model);
-- ``bare+servo``: ``World.step`` through the same gait with the friction model
+- ``bare+servo``: ``BulletWorld.step`` through the same gait with the friction model
   switched off: the per-substep servo command plus ``stepSimulation`` (the fair
   floor for any friction model on a tracked trajectory);
-- ``native``: ``World.step`` with PyBullet's anisotropic contact friction;
-- ``coulomb``: ``World.step`` with the explicit per-link Coulomb forces.
+- ``native``: ``BulletWorld.step`` with PyBullet's anisotropic contact friction;
+- ``coulomb``: ``BulletWorld.step`` with the explicit per-link Coulomb forces.
 
 Each mode is timed ``--repeats`` times, the modes taking turns, and the best run is
 kept.  Rates are per CPU second of this process (see :func:`_time`).  Usage::
@@ -24,8 +24,8 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from snake_bullet.rollout import bouncing_gait, plan_targets
+from snake_bullet.sim.bullet_world import BulletWorld
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.world import World
 
 Mode = tuple[Callable[[], None], Callable[[], int]]  # (untimed setup, timed run)
 
@@ -35,7 +35,7 @@ def _time(mode: Mode) -> float:
 
     CPU time of this process, not wall time: PyBullet DIRECT runs in this thread, and
     other processes on the same cores then do not skew the comparison.  The setup
-    (``World.reset``: a fresh simulation plus the settle) is not timed.
+    (``BulletWorld.reset``: a fresh simulation plus the settle) is not timed.
     """
     setup, run = mode
     setup()
@@ -51,7 +51,7 @@ class _NoFriction:
         return None
 
 
-def bare(world: World, substeps: int) -> Mode:
+def bare(world: BulletWorld, substeps: int) -> Mode:
     """From the straight shape at rest: ``stepSimulation`` only."""
 
     def run() -> int:
@@ -63,8 +63,8 @@ def bare(world: World, substeps: int) -> Mode:
     return world.reset, run
 
 
-def stepped(world: World, plan: list[tuple[int, ...]], *, friction: bool = True) -> Mode:
-    """``World.step`` through the plan; without the friction model for ``bare+servo``."""
+def stepped(world: BulletWorld, plan: list[tuple[int, ...]], *, friction: bool = True) -> Mode:
+    """``BulletWorld.step`` through the plan; without the friction model for ``bare+servo``."""
 
     def setup() -> None:
         world.reset()  # builds a fresh friction model
@@ -84,8 +84,8 @@ def measure(units: int, physics: PhysicsConfig, steps: int, repeats: int) -> dic
     hits them alike."""
     plan = plan_targets(units, bouncing_gait(steps))
     substeps = steps * physics.substeps_per_control
-    coulomb = World(units, physics=replace(physics, friction="coulomb"))
-    native = World(units, physics=replace(physics, friction="native"))
+    coulomb = BulletWorld(units, physics=replace(physics, friction="coulomb"))
+    native = BulletWorld(units, physics=replace(physics, friction="native"))
     try:
         modes = {
             "bare": bare(coulomb, substeps),

@@ -361,7 +361,7 @@ def backends_mode(args: argparse.Namespace) -> None:
             warm.learn()
         warm_s = time.perf_counter() - start
         assert warm.history == cold.history, "warm and cold runs must be identical"
-    with Trainer(config.replace(backend="full")) as full:
+    with Trainer(config.replace(backend="continuous")) as full:
         start = time.perf_counter()
         full.learn(trials=args.full_trials)
         full_s = time.perf_counter() - start

@@ -12,7 +12,7 @@ with the old fixed count (``solver_iterations_per_unit = 0``) for comparison; wi
 ``--iterations-per-unit K`` the whole table uses K extra iterations per unit instead of
 the default (is a cheaper rule still valid?).
 
-A reference workload is timed in the same run (a 200-step ``--backend full`` rollout at
+A reference workload is timed in the same run (a 200-step ``--backend continuous`` rollout at
 N = 9), because this machine's speed drifts 2-3x: compare ratios, not milliseconds.
 
 Usage::
@@ -34,8 +34,8 @@ from snake_bullet.cache.primitive import DEFAULT_VALIDITY, Key, canonical_pair, 
 from snake_bullet.propagation import ShapeGraph, count_reachable, reachable_pairs
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import bouncing_gait, plan_targets
+from snake_bullet.sim.bullet_world import BulletWorld
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.world import World
 
 ACTIONS, LIMIT = (-5, 5), 25
 
@@ -61,7 +61,7 @@ def sample_pairs(units: int, count: int, seed: int = 0) -> list[Key]:
 def measure(units: int, pairs: list[Key], physics: PhysicsConfig) -> dict[str, float]:
     spec = UnitSpec.from_urdf()
     worst = [0.0, 0.0, 0.0]
-    with World(units, spec, physics) as world:
+    with BulletWorld(units, spec, physics) as world:
         started = time.process_time()
         for shape, target in pairs:
             value = simulate_primitive(world, shape, target, DEFAULT_VALIDITY.coast_duration)
@@ -78,7 +78,7 @@ def measure(units: int, pairs: list[Key], physics: PhysicsConfig) -> dict[str, f
 def reference_ms() -> float:
     """CPU ms per control step of a 200-step full rollout at N = 9."""
     plan = plan_targets(9, bouncing_gait(200))
-    with World(9) as world:
+    with BulletWorld(9) as world:
         started = time.process_time()
         for targets in plan:
             world.step(targets)

@@ -1,4 +1,4 @@
-"""Simulation backends behind one interface: ``full`` PyBullet and the ``cached`` memo.
+"""Simulation backends behind one interface: ``continuous`` physics and the ``cached`` memo.
 
 The learner asks ``transition(node, action)`` for the head-frame displacement of
 one control step from the propagation state ``node`` (a :class:`ShapeGraph`
@@ -30,10 +30,12 @@ from snake_bullet.cache.memo import CACHE_FRICTION, PrimitiveCache
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose, relative
 from snake_bullet.propagation import ShapeGraph
-from snake_bullet.robot.unit import UnitSpec
-from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.body import Body
+from snake_bullet.sim.scene import FLAT, Scene
 
-BACKENDS = ("cached", "full")
+BACKENDS = ("cached", "continuous")
+#: Older names still accepted: ``full`` was "continuous on the chosen engine" all along.
+BACKEND_ALIASES = {"full": "continuous"}
 #: Below this estimated cost per primitive (ms, :func:`snake_bullet.cache.cost.primitive_ms`)
 #: on-demand misses are simulated in process rather than by worker processes.
 IN_PROCESS_MS = 5.0
@@ -70,6 +72,16 @@ class Backend(Protocol):
         """Save, then release the simulation."""
 
 
+def canonical_backend(name: str) -> str:
+    """``name`` with an alias resolved; an unknown name is one line listing the known ones."""
+    name = BACKEND_ALIASES.get(name, name) if isinstance(name, str) else name
+    if name not in BACKENDS:
+        aliases = [f"{a!r} (= {b!r})" for a, b in BACKEND_ALIASES.items()]
+        known = ", ".join([*map(repr, BACKENDS), *aliases])
+        raise ConfigError(expected("backend", f"one of {known}", name))
+    return name
+
+
 def choose_backend(
     requested: str | None, friction: str, default: str = "cached"
 ) -> tuple[str, str | None]:
@@ -79,14 +91,12 @@ def choose_backend(
     with its own message).  Without one, ``default`` (a config's ``backend``) is
     used, except that ``cached`` with heading-dependent friction becomes ``full``.
     """
-    for name in (requested, default):
-        if name is not None and name not in BACKENDS:
-            raise ConfigError(expected("backend", f"one of {BACKENDS}", name))
+    default = canonical_backend(default)
     if requested is not None:
-        return requested, None
+        return canonical_backend(requested), None
     if default == "cached" and friction != CACHE_FRICTION:
-        return "full", (
-            f"note: friction {friction!r} is heading dependent; using the full backend "
+        return "continuous", (
+            f"note: friction {friction!r} is heading dependent; using the continuous backend "
             f"(the primitive cache needs {CACHE_FRICTION!r})"
         )
     return default, None
@@ -158,19 +168,18 @@ class CachedBackend:
             self.cache.close()
 
 
-class FullBackend:
-    """Continuous PyBullet simulation; one world, reset to the start at every trial."""
+class ContinuousBackend:
+    """Continuous simulation on the body's engine; one world, reset to the start at every
+    trial.  The only backend that can take a scene other than flat ground."""
 
-    name = "full"
+    name = "continuous"
     pure = False
 
-    def __init__(
-        self, spec: UnitSpec, units: int, physics: PhysicsConfig, graph: ShapeGraph, start: Pose
-    ) -> None:
+    def __init__(self, body: Body, graph: ShapeGraph, start: Pose, scene: Scene = FLAT) -> None:
         from snake_bullet.sim.engines import make_world
 
         self.graph, self.start = graph, start
-        self.world = make_world(units, spec, physics, start, graph.states[graph.root].angles)
+        self.world = make_world(body, scene, start, graph.states[graph.root].angles)
 
     def begin_trial(self) -> None:
         self.world.reset(self.start, self.graph.states[self.graph.root].angles)
@@ -200,11 +209,10 @@ class FullBackend:
 
 def make_backend(
     name: str,
-    spec: UnitSpec,
-    units: int,
-    physics: PhysicsConfig,
+    body: Body,
     graph: ShapeGraph,
     start: Pose,
+    scene: Scene = FLAT,
     cache_dir: str | None = None,
     notify: Callable[[str], None] | None = None,
     jobs: int = 1,
@@ -216,12 +224,16 @@ def make_backend(
     in this process whatever ``jobs`` says: a worker round trip costs more than the
     primitive (N = 21 on the reduced engine, 1,000 trials: 18.5 s in process, 80.9 s
     with two workers)."""
+    name = canonical_backend(name)
     if name == "cached":
-        cache = PrimitiveCache(spec, units, physics, cache_dir, notify=notify)
-        if primitive_ms(units, physics) < IN_PROCESS_MS:
+        if not scene.flat:
+            raise ConfigError(
+                f"the cached backend stores steps on flat ground only, and this task has "
+                f"{scene.describe()}; use --backend continuous"
+            )
+        cache = PrimitiveCache(body, cache_dir, notify=notify)
+        if primitive_ms(body.units, body.physics) < IN_PROCESS_MS:
             jobs = 1
         ondemand = OnDemand(cache, graph, jobs=jobs, progress=progress)
         return CachedBackend(cache, graph, ondemand)
-    if name == "full":
-        return FullBackend(spec, units, physics, graph, start)
-    raise ConfigError(expected("backend", f"one of {BACKENDS}", name))
+    return ContinuousBackend(body, graph, start, scene)

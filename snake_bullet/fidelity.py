@@ -1,6 +1,6 @@
 """The primitive memo checked against continuous physics (docs/cache.md).
 
-A run of random in-limit head actions is simulated once on the full backend; any
+A run of random in-limit head actions is simulated once on the continuous backend; any
 other backend's displacements are then composed along the same actions and compared
 pose by pose.  The fidelity test and ``benchmarks/fidelity.py`` both use this, so the
 bounds in the test and the figures in the docs measure the same thing.
@@ -13,11 +13,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from snake_bullet.backends import Backend, FullBackend
+from snake_bullet.backends import Backend, ContinuousBackend
 from snake_bullet.poses import Pose, compose, wrap_angle
 from snake_bullet.propagation import ShapeGraph
-from snake_bullet.robot.unit import UnitSpec
-from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.body import Body
 
 
 def random_in_limit_actions(graph: ShapeGraph, steps: int, rng: np.random.Generator) -> list[int]:
@@ -32,16 +31,14 @@ def random_in_limit_actions(graph: ShapeGraph, steps: int, rng: np.random.Genera
     return actions
 
 
-def full_head_poses(
-    spec: UnitSpec,
-    units: int,
-    physics: PhysicsConfig,
+def continuous_head_poses(
+    body: Body,
     graph: ShapeGraph,
     actions: Sequence[int],
     start: Pose,
 ) -> list[Pose]:
     """The measured head pose at the start and after each action, simulated continuously."""
-    full = FullBackend(spec, units, physics, graph, start)
+    full = ContinuousBackend(body, graph, start)
     try:
         full.begin_trial()
         poses = [full.world.head_pose()]

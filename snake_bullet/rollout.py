@@ -1,8 +1,8 @@
-"""Open-loop rollouts: a ``+``/``-`` head-action string through propagation and the World.
+"""Open-loop rollouts: a ``+``/``-`` head-action string through propagation and the BulletWorld.
 
 :func:`plan_targets` is the pure part (propagation of motion and the joint-limit
 check, no physics), so a later backend (the primitive cache) can reuse it;
-:func:`rollout` runs the plan in a :class:`~snake_bullet.sim.world.World` and records
+:func:`rollout` runs the plan in a :class:`~snake_bullet.sim.bullet_world.BulletWorld` and records
 the measured trajectory.  :func:`heading_spread` runs the same plan at several
 initial yaws and reports how much the body-frame result depends on the world
 heading: zero (to machine precision) for the ``coulomb`` model, large for
@@ -27,6 +27,7 @@ from snake_bullet.poses import Pose, relative, wrap_angle
 from snake_bullet.propagation import Propagation, parse_action_string
 from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 
 #: Head actions (degrees) of the paper: ``-`` is index 0, ``+`` index 1.
@@ -81,6 +82,15 @@ def plan_targets(
     return plan
 
 
+def _body(units: int, spec: UnitSpec | None, physics: PhysicsConfig | None) -> Body:
+    """The one :class:`Body` of a rollout (the unit file read only when none is given)."""
+    return Body(
+        spec if spec is not None else UnitSpec.from_urdf(),
+        units,
+        physics if physics is not None else PhysicsConfig(),
+    )
+
+
 def rollout(
     units: int,
     actions: str,
@@ -96,12 +106,12 @@ def rollout(
     the end of every control step.  ``joints`` are the *measured* joint angles in
     degrees, joint 1 (next to the head) first; ``yaw`` is unwrapped (module doc).
     """
-    spec = spec if spec is not None else UnitSpec.from_urdf()
-    plan = plan_targets(units, actions, limit_deg=spec.joint_limit_deg)
+    body = _body(units, spec, physics)
+    plan = plan_targets(units, actions, limit_deg=body.spec.joint_limit_deg)
     # Deferred: bad input fails before pybullet loads.
     from snake_bullet.sim.engines import make_world
 
-    with make_world(units, spec=spec, physics=physics, pose=pose) as world:
+    with make_world(body, pose=pose) as world:
         x, y, yaw = world.head_pose()
         head = [[x, y, yaw]]
         joints = [world.joint_angles_deg()]
@@ -210,11 +220,11 @@ def cached_rollout(
     from snake_bullet.poses import compose
     from snake_bullet.propagation import ShapeGraph
 
-    spec = spec if spec is not None else UnitSpec.from_urdf()
-    physics = physics if physics is not None else PhysicsConfig()
-    plan_targets(units, actions, limit_deg=spec.joint_limit_deg)  # limit errors before physics
-    graph = ShapeGraph((0,) * units, ACTIONS, round(spec.joint_limit_deg))
-    backend = CachedBackend(PrimitiveCache(spec, units, physics, cache_dir), graph)
+    body = _body(units, spec, physics)
+    limit = body.spec.joint_limit_deg
+    plan_targets(units, actions, limit_deg=limit)  # limit errors before physics
+    graph = ShapeGraph((0,) * units, ACTIONS, round(limit))
+    backend = CachedBackend(PrimitiveCache(body, cache_dir), graph)
     head, joints = [list(pose)], [[0.0] * units]
     node, current = graph.root, tuple(float(v) for v in pose)
     try:

@@ -14,6 +14,8 @@ from snake_bullet.errors import ConfigError
 from snake_bullet.rollout import cached_rollout
 from training.cli import main
 from training.learner.config import load_config
+from training.learners.gait import DesignedGait, GaitParams
+from training.learners.whole_body import WholeBodyLearner
 from training.study.baselines import (
     COLUMNS,
     baselines_markdown,
@@ -23,10 +25,9 @@ from training.study.baselines import (
     run_whole_body,
     whole_body_size_row,
 )
-from training.study.gait import DesignedGait, GaitParams, periodic_gait_speeds
+from training.study.gait import periodic_gait_speeds
 from training.study.spaces import space_sizes
 from training.study.sweep import prefill
-from training.study.whole_body import WholeBodyLearner
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +78,7 @@ def test_whole_body_runs_and_is_deterministic(cache: str) -> None:
     with WholeBodyLearner(_config(trials=4), cache) as a, WholeBodyLearner(_config(), cache) as b:
         a.run_trials(4)
         b.run_trials(4)
-        assert a.log.outcome == b.log.outcome and a.log.steps == b.log.steps
+        assert a.history.outcome == b.history.outcome and a.history.steps == b.history.steps
         assert a.qtable.equals(b.qtable)
 
 

@@ -13,6 +13,7 @@ import pytest
 
 from snake_bullet.robot.generator import load_spec, urdf_text
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from training.cli import main
 
 
@@ -203,12 +204,12 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
     from snake_bullet.cache.memo import PrimitiveCache
     from snake_bullet.cache.primitive import canonical_pairs
     from snake_bullet.propagation import reachable_pairs
+    from training.learner.assembly import make_graph
     from training.learner.config import load_config
-    from training.learner.task import make_graph
 
     cache_dir = tmp_path / "cache"
     config = load_config(**{"robot.units": 2})
-    path = PrimitiveCache(config.robot.spec, 2, config.physics, cache_dir, notify=print).path
+    path = PrimitiveCache(Body(config.robot.spec, 2, config.physics), cache_dir, notify=print).path
     pairs = reachable_pairs(make_graph(config))
     reachable, couples = len(pairs), len(canonical_pairs(pairs))
     argv = ("cache", "info", "--units", "2", "--cache-dir", str(cache_dir))
@@ -223,7 +224,7 @@ def test_cache_info_reports_the_file_and_its_fill(capfd, tmp_path: Path):
     assert not cache_dir.exists()
 
     assert run_cli(capfd, "cache", "fill", *argv[2:], "--jobs", "1")[0] == 0
-    filled = PrimitiveCache(config.robot.spec, 2, config.physics, cache_dir)
+    filled = PrimitiveCache(Body(config.robot.spec, 2, config.physics), cache_dir)
     code, out, err = run_cli(capfd, *argv)
     assert (code, err) == (0, "")
     drift, turn = filled.worst_drift()

@@ -25,9 +25,9 @@ REAL_FIND_SPEC = importlib.util.find_spec
 def test_engine_mujoco_without_the_library_is_one_line_naming_the_extra(
     argv, tmp_path, monkeypatch, capsys
 ):
-    """Train and cache fill are refused twice over (``with_engine``, then the cache key's
+    """Train and cache fill are refused twice over (``engine_installed``, then the cache key's
     ``engine_version``).  Mutation caught: dropping ``require_engine`` from
-    ``with_engine`` fails the sweep case (its grid and directory come before any key)."""
+    ``engine_installed`` fails the sweep case (its grid and directory come before any key)."""
 
     def no_mujoco(name, *args, **kwargs):
         return None if name == "mujoco" else REAL_FIND_SPEC(name, *args, **kwargs)

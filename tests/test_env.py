@@ -20,9 +20,10 @@ from snake_bullet.backends import make_backend
 from snake_bullet.envs import ENVS, register_envs
 from snake_bullet.rollout import bouncing_gait
 from training.envs.reach import ReachEnv
+from training.learner.assembly import Episode, make_graph
 from training.learner.config import TaskConfig, load_config
 from training.learner.encoding import StateEncoder
-from training.learner.task import ReachTask, make_graph
+from training.learner.task import ReachTask
 from training.learner.trainer import Trainer
 
 ENV_ID = "SnakeBullet/Reach-v0"
@@ -256,15 +257,9 @@ def test_env_matches_reach_task_step_for_step(cache_dir):
     graph = make_graph(config)
     encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
     backend = make_backend(
-        "cached",
-        config.robot.spec,
-        UNITS,
-        config.physics,
-        graph,
-        config.task.start_pose,
-        cache_dir,
+        "cached", config.body, graph, config.task.start_pose, cache_dir=cache_dir
     )
-    task = ReachTask(config, backend, graph, encoder)
+    task = Episode(ReachTask(config.task), backend, graph, encoder)
     env = ReachEnv(config=config, cache_dir=cache_dir)
     try:
         _, info = env.reset(seed=3)
@@ -323,7 +318,7 @@ def test_full_backend_agrees_with_the_cache(cache_dir):
 
 
 # -- rendering ---------------------------------------------------------------------------
-@pytest.mark.parametrize(("backend", "camera"), [("cached", "overview"), ("full", "follow")])
+@pytest.mark.parametrize(("backend", "camera"), [("cached", "overview"), ("continuous", "follow")])
 def test_render_rgb_array(cache_dir, backend, camera):
     env = _env(cache_dir, backend=backend, camera=camera, render_mode="rgb_array")
     try:

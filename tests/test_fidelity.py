@@ -1,6 +1,6 @@
 """The primitive cache against the continuous full simulation.
 
-100 random in-limit head actions, run continuously on the full backend and composed from
+100 random in-limit head actions, run continuously on the continuous backend and composed from
 cached primitives.  The bounds sit a small factor (about 5x) above the measured errors,
 so they detect a cache of other physics, not only a broken one; each check has negative
 controls that must fail it: a backend that never moves, and a cache built with
@@ -20,10 +20,11 @@ import pytest
 from snake_bullet import fidelity
 from snake_bullet.backends import Backend, CachedBackend
 from snake_bullet.cache.memo import PrimitiveCache
-from snake_bullet.fidelity import full_head_poses, random_in_limit_actions
+from snake_bullet.fidelity import continuous_head_poses, random_in_limit_actions
 from snake_bullet.poses import Pose
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from tests.fakes import constant_backend, learner_config
 from training.learner.trainer import Trainer
@@ -41,7 +42,7 @@ def full_run(units: int) -> tuple[ShapeGraph, tuple[int, ...], tuple[Pose, ...]]
     """The continuous reference: the graph, the actions and the head pose after each."""
     graph = ShapeGraph((0,) * units, (-5, 5), 25)
     actions = random_in_limit_actions(graph, STEPS, np.random.default_rng(units))
-    poses = full_head_poses(UnitSpec.from_urdf(), units, PhysicsConfig(), graph, actions, START)
+    poses = continuous_head_poses(Body(UnitSpec.from_urdf(), units), graph, actions, START)
     return graph, tuple(actions), tuple(poses)
 
 
@@ -63,7 +64,9 @@ def within_bounds(units: int, error: tuple[float, float]) -> bool:
 
 def cached(tmp_path, units: int, physics: PhysicsConfig | None = None):
     def make(graph: ShapeGraph) -> Backend:
-        cache = PrimitiveCache(UnitSpec.from_urdf(), units, physics or PhysicsConfig(), tmp_path)
+        cache = PrimitiveCache(
+            Body(UnitSpec.from_urdf(), units, physics or PhysicsConfig()), tmp_path
+        )
         return CachedBackend(cache, graph)
 
     return make

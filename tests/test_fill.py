@@ -23,6 +23,7 @@ from snake_bullet.cache.primitive import canonical_pair, canonical_pairs, mirror
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import ShapeGraph, reachable_pair_count, reachable_pairs
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from training.cli import main
 from training.learner.config import load_config
@@ -40,7 +41,7 @@ def spec() -> UnitSpec:
 
 def _cache(spec, directory, units=2, messages=None) -> PrimitiveCache:
     notify = messages.append if messages is not None else None
-    return PrimitiveCache(spec, units, PHYSICS, directory, notify=notify)
+    return PrimitiveCache(Body(spec, units, PHYSICS), directory, notify=notify)
 
 
 def _pairs(units: int) -> list:
@@ -74,8 +75,9 @@ def _no_graph(monkeypatch):
 @pytest.mark.parametrize(
     "argv",
     [
-        ["cache", "fill", "--units", "100"],
-        ["cache", "info", "--units", "100"],
+        # On the reduced engine: PyBullet refuses N = 100 earlier, for its solver (its Body).
+        ["cache", "fill", "--units", "100", "--engine", "reduced"],
+        ["cache", "info", "--units", "100", "--engine", "reduced"],
         ["train", "--units", "45", "--trials", "5"],
         ["sweep", "--units", "45", "--past", "0", "--seeds", "1", "--trials", "5"],
     ],
@@ -178,7 +180,7 @@ def test_a_foreign_or_garbage_journal_is_reported_and_restarted(spec, tmp_path, 
     _, store = _journaled(spec, tmp_path, count=2)
     if damage == "foreign":
         other = PrimitiveCache(
-            spec, 2, PhysicsConfig(gravity=9.0), tmp_path / "other", notify=lambda m: None
+            Body(spec, 2, PhysicsConfig(gravity=9.0)), tmp_path / "other", notify=lambda m: None
         )
         other.get(*_pairs(2)[0])
         other.close()
@@ -243,7 +245,7 @@ def test_an_on_demand_run_equals_a_prefilled_run(tmp_path, units, jobs, lookahea
         assert ondemand.simulated == len(needed)
     else:
         assert len(needed) <= ondemand.simulated <= total
-    again = PrimitiveCache(config.robot.spec, units, config.physics, tmp_path / "od")
+    again = PrimitiveCache(Body(config.robot.spec, units, config.physics), tmp_path / "od")
     assert set(again.entries) == set(od.backend.cache.entries)  # type: ignore[attr-defined]
 
 
@@ -411,16 +413,16 @@ def test_one_job_simulators_of_other_bodies_live_side_by_side(spec):
     one would have removed the other's."""
     from snake_bullet.cache.fill import Simulator
     from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive
-    from snake_bullet.sim.world import World
+    from snake_bullet.sim.bullet_world import BulletWorld
 
     physics = PhysicsConfig()
     coast = DEFAULT_VALIDITY.coast_duration
     pairs = {n: reachable_pairs(ShapeGraph((0,) * n, ACTIONS, LIMIT))[:2] for n in (2, 3)}
-    two = Simulator(spec, 2, physics, 1, coast).start()
-    three = Simulator(spec, 3, physics, 1, coast).start()
+    two = Simulator(Body(spec, 2, physics), 1, coast).start()
+    three = Simulator(Body(spec, 3, physics), 1, coast).start()
     try:
         for n, sim in ((2, two), (3, three)):
-            with World(n, spec, physics) as world:
+            with BulletWorld(n, spec, physics) as world:
                 expected = [(k, simulate_primitive(world, *k, coast)) for k in pairs[n]]
             assert [r for chunk in sim.map(pairs[n]) for r in chunk] == expected
         three.close()
@@ -435,7 +437,7 @@ def test_one_job_simulators_of_other_bodies_live_side_by_side(spec):
 @pytest.mark.parametrize("units", [2, 4])
 def test_on_demand_progress_counts_against_every_mirror_couple(spec, tmp_path, units):
     """The on-demand bar's total (its ETA's worst case) is the number of couples."""
-    cache = PrimitiveCache(spec, units, PhysicsConfig(), tmp_path)
+    cache = PrimitiveCache(Body(spec, units, PhysicsConfig()), tmp_path)
     straight = ShapeGraph((0,) * units, ACTIONS, LIMIT)
     bent = ShapeGraph((5,) + (0,) * (units - 1), ACTIONS, LIMIT)
     try:

@@ -27,6 +27,7 @@ from fakes import (
 from numba import njit
 
 from snake_bullet.errors import ConfigError
+from training.learner.assembly import Episode
 from training.learner.config import load_config
 from training.learner.encoding import StateEncoder, bin_index
 from training.learner.hypot import hypot, hypot_port
@@ -331,7 +332,7 @@ def test_replay_pose_and_state_at_every_step(units):
     assert total > 500
     poses, states = trace
     backend = _Slipping(trainer.graph, config.task.actions_deg, 0.1, 0.3, pure=False)
-    task = ReachTask(config, backend, trainer.graph, trainer.encoder)
+    task = Episode(ReachTask(config.task), backend, trainer.graph, trainer.encoder)
     k = 0
     for trial_steps in steps.tolist():
         task.reset()

@@ -11,7 +11,7 @@ from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import propagate
 from training import cli
 from training.study.markov import (
-    MAX_PAIRS,
+    MAX_ENUMERATED_PAIRS,
     _count_numpy,
     _count_python,
     _starts,
@@ -316,7 +316,11 @@ def test_beyond_enumeration_refuses_at_once(units: int, past: int, initial: str)
 
 def test_the_limit_sits_between_enumerable_and_not() -> None:
     """N = 15, P = 16 (the tables' corner) fits; P = 24 at N = 15 does not."""
-    assert estimated_pairs(15, 16, [(0,) * 15]) < MAX_PAIRS < estimated_pairs(15, 24, [(0,) * 15])
+    assert (
+        estimated_pairs(15, 16, [(0,) * 15])
+        < MAX_ENUMERATED_PAIRS
+        < estimated_pairs(15, 24, [(0,) * 15])
+    )
 
 
 def test_too_many_samples_refused_before_drawing(main, capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,4 +1,4 @@
-"""The MuJoCo engine (snake_bullet/sim/mujoco_world.py): World's interface and errors, and
+"""The MuJoCo engine (snake_bullet/sim/mujoco_world.py): BulletWorld's interface and errors, and
 the invariants a primitive needs.  Skipped, with the reason, without the mujoco extra."""
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ mujoco = pytest.importorskip("mujoco", reason="the MuJoCo engine needs the mujoc
 from snake_bullet.cache.primitive import mirror_value, simulate_primitive  # noqa: E402
 from snake_bullet.errors import ConfigError  # noqa: E402
 from snake_bullet.poses import relative  # noqa: E402
+from snake_bullet.sim.bullet_world import BulletWorld  # noqa: E402
 from snake_bullet.sim.config import PhysicsConfig  # noqa: E402
-from snake_bullet.sim.mujoco_world import ENGINES, MujocoWorld  # noqa: E402
-from snake_bullet.sim.world import World  # noqa: E402
+from snake_bullet.sim.mujoco_world import SUBSTEP_LOOPS, MujocoWorld  # noqa: E402
 
 SHAPE = (5, 0, -5, -5, 0)
 TARGET = (10, 5, 0, -5, -5)
@@ -29,11 +29,11 @@ def world():
 def test_same_errors_as_world():
     for bad in (0, -1, 2.5, True, "3"):
         with pytest.raises(ConfigError) as a:
-            World(bad)
+            BulletWorld(bad)
         with pytest.raises(ConfigError) as b:
             MujocoWorld(bad)
         assert str(a.value) == str(b.value)
-    with World(3) as w, MujocoWorld(3) as m:
+    with BulletWorld(3) as w, MujocoWorld(3) as m:
         for call in (
             lambda x: x.reset((0, 0, 0), (1, 2)),
             lambda x: x.reset((0, 0, 0), (30, 0, 0)),
@@ -83,10 +83,10 @@ def test_reset_is_fresh(world):
     assert simulate_primitive(world, SHAPE, TARGET, 0.1) == first
 
 
-def test_engines_identical():
+def test_substep_loops_identical():
     values = set()
-    for engine in ENGINES:
-        with MujocoWorld(5, engine=engine) as w:
+    for loop in SUBSTEP_LOOPS:
+        with MujocoWorld(5, substep_loop=loop) as w:
             values.add(simulate_primitive(w, SHAPE, TARGET, 0.1))
     assert len(values) == 1
 

@@ -15,13 +15,37 @@ ROOT = Path(__file__).resolve().parents[1]
 HOMES = {
     "Pose": "snake_bullet/poses.py",
     "BACKENDS": "snake_bullet/backends.py",
+    "BACKEND_ALIASES": "snake_bullet/backends.py",
+    "canonical_backend": "snake_bullet/backends.py",
+    # The engine seam: one record per engine, the body and the scene it is handed.
+    "ENGINES": "snake_bullet/sim/engines.py",
+    "EngineRecord": "snake_bullet/sim/engines.py",
+    "Capabilities": "snake_bullet/sim/engines.py",
+    "make_world": "snake_bullet/sim/engines.py",
+    "Body": "snake_bullet/sim/body.py",
+    "Scene": "snake_bullet/sim/scene.py",
     "choose_backend": "snake_bullet/backends.py",
     "CACHE_FRICTION": "snake_bullet/cache/memo.py",
     "CAMERAS": "snake_bullet/render/cameras.py",
     "History": "training/learner/metrics.py",
     "outcome_counts": "training/learner/metrics.py",
     "judge": "training/learner/task.py",
-    "backend_for": "training/learner/task.py",
+    # The Task seam and the one assembly of graph, encoder, backend and task.
+    "Task": "training/learner/task.py",
+    "TASKS": "training/learner/task.py",
+    "ReachTask": "training/learner/task.py",
+    "Episode": "training/learner/assembly.py",
+    "assemble": "training/learner/assembly.py",
+    "backend_for": "training/learner/assembly.py",
+    "make_graph": "training/learner/assembly.py",
+    # One home for learners.
+    "Learner": "training/learners/base.py",
+    "LEARNERS": "training/learners/base.py",
+    "make_learner": "training/learners/base.py",
+    "WholeBodyLearner": "training/learners/whole_body.py",
+    "DesignedGait": "training/learners/gait.py",
+    "PPOLearner": "training/learners/ppo.py",
+    "EpisodeRecorder": "training/learners/ppo.py",
     "tail_length": "training/learner/metrics.py",
     "success_rate_last": "training/learner/metrics.py",
     "rate_per": "training/learner/metrics.py",
@@ -62,21 +86,22 @@ def _definitions() -> dict[str, list[str]]:
 
 @pytest.mark.parametrize("name", sorted(HOMES))
 def test_each_concept_is_defined_once_in_its_home(name: str) -> None:
-    """Mutation tried: ``Pose = tuple[float, float, float]`` back in ``snake_bullet/sim/world.py``
-    (its old second home) fails ``Pose``; ``BACKENDS`` redefined in ``training/learner/config.py``
-    fails ``BACKENDS``; ``MAX_UNITS = 1000`` back in ``training/study/spaces.py`` (its old
-    second home) fails ``MAX_UNITS``."""
+    """Mutation tried: ``Pose = tuple[float, float, float]`` back in
+    ``snake_bullet/sim/bullet_world.py`` (its old second home) fails ``Pose``;
+    ``BACKENDS`` redefined in ``snake_bullet/sim/engines.py`` fails ``BACKENDS``;
+    ``MAX_UNITS = 1000`` back in ``training/study/spaces.py`` (its old second home) fails
+    ``MAX_UNITS``."""
     assert _definitions()[name] == [HOMES[name]]
 
 
 def test_importers_share_the_one_definition() -> None:
     import snake_bullet.poses
-    import snake_bullet.sim.world
+    import snake_bullet.sim.bullet_world
     import training.learner.config
     from snake_bullet import backends
 
-    assert snake_bullet.sim.world.Pose is snake_bullet.poses.Pose
-    assert training.learner.config.BACKENDS is backends.BACKENDS
+    assert snake_bullet.sim.bullet_world.Pose is snake_bullet.poses.Pose
+    assert training.learner.config.canonical_backend is backends.canonical_backend
 
 
 #: The task's reward rules, read only by their home, the config that validates them, and
@@ -93,7 +118,7 @@ RULE_READERS |= {"training/learner/kernel.py"}
 
 def test_only_the_task_reads_the_reward_rules() -> None:
     """Mutation tried: the whole-body learner judging its moves inline again
-    (``if abs(direction) > task.direction_limit_deg: ...`` in ``training/study/whole_body.py``,
+    (``if abs(direction) > task.direction_limit_deg: ...`` in ``training/learners/whole_body.py``,
     the third copy this replaced) fails here."""
     readers = set()
     for path in sorted(ROOT.glob("training/**/*.py")):

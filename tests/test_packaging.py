@@ -93,7 +93,11 @@ def test_layer_contracts_are_kept():
             "snake-bullet-layers",
         ),
         # The cache builds a PyBullet world itself instead of asking the seam.
-        ("snake_bullet/cache/cost.py", "import snake_bullet.sim.world  # noqa\n", "engine-seam"),
+        (
+            "snake_bullet/cache/cost.py",
+            "import snake_bullet.sim.bullet_world  # noqa\n",
+            "engine-seam",
+        ),
         # The cache imports an engine's library.
         ("snake_bullet/cache/cost.py", "import pybullet  # noqa\n", "engines-in-sim"),
     ],

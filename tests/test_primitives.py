@@ -15,7 +15,7 @@ import shutil
 import numpy as np
 import pytest
 
-from snake_bullet.backends import CachedBackend, FullBackend, make_backend
+from snake_bullet.backends import CachedBackend, ContinuousBackend, make_backend
 from snake_bullet.cache import memo as primitives
 from snake_bullet.cache.fill import fill
 from snake_bullet.cache.memo import PrimitiveCache, physics_key
@@ -33,8 +33,9 @@ from snake_bullet.errors import CacheError, ConfigError
 from snake_bullet.poses import compose
 from snake_bullet.propagation import ShapeGraph, reachable_pairs
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
+from snake_bullet.sim.bullet_world import BulletWorld
 from snake_bullet.sim.config import MAX_SOLVER_ITERATIONS, PhysicsConfig
-from snake_bullet.sim.world import World
 from snake_bullet.storage import write_checked_arrays
 
 ACTIONS, LIMIT = (-5, 5), 25
@@ -54,7 +55,7 @@ def _pairs(units: int, count: int | None = None):
 def _cache(spec, tmp_path, units=2, physics=PHYSICS, **kwargs) -> PrimitiveCache:
     messages = kwargs.pop("messages", None)
     notify = messages.append if messages is not None else None
-    return PrimitiveCache(spec, units, physics, tmp_path, notify=notify, **kwargs)
+    return PrimitiveCache(Body(spec, units, physics), tmp_path, notify=notify, **kwargs)
 
 
 def test_reachable_pairs():
@@ -128,20 +129,22 @@ def test_every_physics_field_is_covered():
 
 
 def test_physics_key_changes_with_every_parameter(spec, tmp_path):
-    base = physics_key(spec, 2, PHYSICS)
-    assert physics_key(spec, 2, PhysicsConfig()) == base  # a pure function of the values
-    keys = {"base": base, "units": physics_key(spec, 3, PHYSICS)}
+    base = physics_key(Body(spec, 2, PHYSICS))
+    assert physics_key(Body(spec, 2, PhysicsConfig())) == base  # a pure function of the values
+    keys = {"base": base, "units": physics_key(Body(spec, 3, PHYSICS))}
     for name, value in PHYSICS_CHANGES.items():
         keys[f"physics.{name}"] = physics_key(
-            spec, 2, dataclasses.replace(PHYSICS, **{name: value})
+            Body(spec, 2, dataclasses.replace(PHYSICS, **{name: value}))
         )
     for name, value in UNIT_CHANGES.items():
-        keys[f"unit.{name}"] = physics_key(dataclasses.replace(spec, **{name: value}), 2, PHYSICS)
+        keys[f"unit.{name}"] = physics_key(
+            Body(dataclasses.replace(spec, **{name: value}), 2, PHYSICS)
+        )
     for name in ("coast_duration", "max_drift", "max_turn"):
         changed = dataclasses.replace(
             DEFAULT_VALIDITY, **{name: getattr(DEFAULT_VALIDITY, name) * 2}
         )
-        keys[f"validity.{name}"] = physics_key(spec, 2, PHYSICS, changed)
+        keys[f"validity.{name}"] = physics_key(Body(spec, 2, PHYSICS), changed)
     assert len({k[:16] for k in keys.values()}) == len(keys), keys  # the file name's prefix
     paths = {_cache(spec, tmp_path).path}
     for name, value in PHYSICS_CHANGES.items():
@@ -155,10 +158,10 @@ def test_physics_key_changes_with_every_parameter(spec, tmp_path):
 @pytest.mark.parametrize(("units", "iterations"), [(2, 20), (9, 20), (10, 40), (15, 140)])
 def test_solver_iterations_grow_beyond_nine_units(units, iterations):
     """The long-body rule reaches the solver; N <= 9 keeps the paper's 20.  Mutation:
-    World passing ``solver_iterations`` itself fails at N = 10 and 15."""
+    BulletWorld passing ``solver_iterations`` itself fails at N = 10 and 15."""
     assert PHYSICS.iterations_for(units) == iterations
     assert PhysicsConfig(solver_iterations_per_unit=0).iterations_for(units) == 20
-    with World(units, physics=PHYSICS) as world:
+    with BulletWorld(units, physics=PHYSICS) as world:
         engine = world.client.getPhysicsEngineParameters()
     assert engine["numSolverIterations"] == iterations
 
@@ -176,7 +179,12 @@ def test_every_simulation_module_is_hashed():
     names = {
         p.relative_to(primitives.PACKAGE_ROOT).as_posix() for p in primitives.simulation_sources()
     }
-    assert {"sim/friction.py", "sim/world.py", "sim/trajectory.py", "cache/primitive.py"} <= names
+    assert {
+        "sim/friction.py",
+        "sim/bullet_world.py",
+        "sim/trajectory.py",
+        "cache/primitive.py",
+    } <= names
     assert {"sim/client.py", "poses.py", "sim/config.py", "errors.py"} <= names
     # The memo's bookkeeping is not hashed: editing it must not discard filled caches;
     # the robot package is hashed through its output, the URDF text.
@@ -193,23 +201,23 @@ def test_a_code_change_gives_a_new_key(spec, tmp_path, monkeypatch):
     """Editing one simulation module (a copy of friction.py with one constant changed)
     changes the key; an unchanged copy does not.  Mutation: drop "source" from the key
     payload and this fails."""
-    base = physics_key(spec, 2, PHYSICS)
+    base = physics_key(Body(spec, 2, PHYSICS))
     root = _package_copy(tmp_path)
     monkeypatch.setattr(primitives, "PACKAGE_ROOT", root)
-    assert physics_key(spec, 2, PHYSICS) == base  # the content is hashed, not the path
+    assert physics_key(Body(spec, 2, PHYSICS)) == base  # the content is hashed, not the path
     friction = root / "sim" / "friction.py"
     friction.write_text(friction.read_text(encoding="utf-8").replace("1.0 - 2.0", "1.0 - 2.00"))
-    assert physics_key(spec, 2, PHYSICS) != base
+    assert physics_key(Body(spec, 2, PHYSICS)) != base
 
 
 def test_a_new_module_on_the_simulation_path_changes_the_key(spec, tmp_path, monkeypatch):
     """A helper the world starts to import (here from inside a function, as lazy imports
     are) joins the hashed set and changes the key, with no list to update.  Mutation:
     walk only module-level imports (``ast.iter_child_nodes``) and this fails."""
-    base = physics_key(spec, 2, PHYSICS)
+    base = physics_key(Body(spec, 2, PHYSICS))
     root = _package_copy(tmp_path)
     (root / "sim" / "helper.py").write_text("GAIN = 2.0\n", encoding="utf-8")
-    world = root / "sim" / "world.py"
+    world = root / "sim" / "bullet_world.py"
     text = world.read_text(encoding="utf-8")
     marker = "    def _release(self) -> None:\n"
     assert marker in text
@@ -219,15 +227,15 @@ def test_a_new_module_on_the_simulation_path_changes_the_key(spec, tmp_path, mon
     monkeypatch.setattr(primitives, "PACKAGE_ROOT", root)
     names = {p.relative_to(root).as_posix() for p in primitives.simulation_sources()}
     assert "sim/helper.py" in names
-    changed = physics_key(spec, 2, PHYSICS)
+    changed = physics_key(Body(spec, 2, PHYSICS))
     (root / "sim" / "helper.py").write_text("GAIN = 3.0\n", encoding="utf-8")
-    assert len({base, changed, physics_key(spec, 2, PHYSICS)}) == 3
+    assert len({base, changed, physics_key(Body(spec, 2, PHYSICS))}) == 3
 
 
 def test_a_pybullet_upgrade_gives_a_new_key(spec, monkeypatch):
-    base = physics_key(spec, 2, PHYSICS)
+    base = physics_key(Body(spec, 2, PHYSICS))
     monkeypatch.setattr(primitives, "engine_version", lambda physics: "pybullet 9.9.9")
-    assert physics_key(spec, 2, PHYSICS) != base
+    assert physics_key(Body(spec, 2, PHYSICS)) != base
 
 
 def test_a_changed_parameter_never_hits_a_stale_entry(spec, tmp_path):
@@ -312,7 +320,7 @@ def test_a_foreign_file_is_reported_and_rebuilt(spec, tmp_path, monkeypatch, for
 def test_a_malformed_file_is_reported_and_rebuilt(spec, tmp_path, content):
     path = _cache(spec, tmp_path).path
     pair = _pairs(2, 1)[0]
-    key = physics_key(spec, 2, PHYSICS)
+    key = physics_key(Body(spec, 2, PHYSICS))
     shapes = np.array([pair[0]], dtype=np.int16)
     targets = np.array([pair[1]], dtype=np.int16)
     values = np.zeros((1, len(COLUMNS)))
@@ -341,12 +349,16 @@ def test_a_malformed_file_is_reported_and_rebuilt(spec, tmp_path, content):
 
 # -- validity refusals ------------------------------------------------------------------------
 def test_native_friction_is_refused(spec, tmp_path):
-    with pytest.raises(CacheError, match="--backend full"):
+    with pytest.raises(CacheError, match="--backend continuous"):
         _cache(spec, tmp_path, physics=PhysicsConfig(friction="native"))
     graph = ShapeGraph((0, 0), ACTIONS, LIMIT)
     with pytest.raises(CacheError):
         make_backend(
-            "cached", spec, 2, PhysicsConfig(friction="native"), graph, (0, 0, 0), str(tmp_path)
+            "cached",
+            Body(spec, 2, PhysicsConfig(friction="native")),
+            graph,
+            (0, 0, 0),
+            cache_dir=str(tmp_path),
         )
 
 
@@ -356,11 +368,11 @@ def test_the_drift_criterion_refuses(spec, tmp_path, bound):
     at N = 2 is ~1e-12 m and ~1e-10 rad, so a 1e-15 bound must trip)."""
     pair = _pairs(2, 1)[0]
     cache = _cache(spec, tmp_path, validity=Validity(**{bound: 1e-15}))
-    with pytest.raises(CacheError, match="--backend full") as info:
+    with pytest.raises(CacheError, match="--backend continuous") as info:
         cache.get(*pair)
     assert "still drifts" in str(info.value)
     assert len(cache) == 0 and not cache.dirty  # nothing stored
-    with pytest.raises(CacheError, match="--backend full"):
+    with pytest.raises(CacheError, match="--backend continuous"):
         fill(cache, [pair])
     assert len(cache) == 0
     cache.close()
@@ -411,7 +423,7 @@ def test_mirrored_pairs_are_derived_exactly(spec):
     max 4.8e-14 over all N = 3 couples; bound 1e-12).  Mutation: derive the image with
     +dy and this fails by millimetres.  Every N = 9 pair: benchmarks/mirror.py."""
     couples = canonical_pairs(_pairs(3))[::4]
-    world = World(3, spec, PHYSICS)
+    world = BulletWorld(3, spec, PHYSICS)
     sideways = 0.0
     try:
         for key in couples:
@@ -485,8 +497,8 @@ def test_cached_matches_full_every_step(spec, tmp_path, initial, start, pattern)
     """Fidelity: head within 1 cm and yaw within 1° at every step of a continuous run."""
     graph = ShapeGraph(initial, ACTIONS, LIMIT)
     actions = _actions(pattern, graph, 24, seed=sum(initial) + 1)
-    full = FullBackend(spec, 3, PHYSICS, graph, start)
-    cached = CachedBackend(PrimitiveCache(spec, 3, PHYSICS, tmp_path), graph)
+    full = ContinuousBackend(Body(spec, 3, PHYSICS), graph, start)
+    cached = CachedBackend(PrimitiveCache(Body(spec, 3, PHYSICS), tmp_path), graph)
     try:
         full.begin_trial()
         cached.begin_trial()
@@ -511,7 +523,7 @@ def test_cached_matches_full_every_step(spec, tmp_path, initial, start, pattern)
         first, succ = actions[0], graph.successors(graph.root)[actions[0]]
         shapes = graph.states[graph.root].angles, graph.states[succ].angles
         key, mirrored = canonical_pair(shapes)
-        with World(3, spec, PHYSICS) as world:
+        with BulletWorld(3, spec, PHYSICS) as world:
             fresh = simulate_primitive(world, *key, DEFAULT_VALIDITY.coast_duration)
         expected = (mirror_value(fresh) if mirrored else fresh)[:3]
         assert cached.transition(graph.root, first) == expected
@@ -530,10 +542,10 @@ def test_one_engines_cache_is_never_served_to_another(spec, tmp_path, filled, as
     body and physics otherwise, finds none of them and simulates its own.  Mutation: a key
     blind to the engine (``physics_key`` hashing the physics as PyBullet's) fails this."""
     pair = ((0, 0), (5, 0))
-    first = PrimitiveCache(spec, 2, PhysicsConfig(engine=filled), tmp_path)
+    first = PrimitiveCache(Body(spec, 2, PhysicsConfig(engine=filled)), tmp_path)
     first.get(*pair)
     first.close()
-    second = PrimitiveCache(spec, 2, PhysicsConfig(engine=asked), tmp_path)
+    second = PrimitiveCache(Body(spec, 2, PhysicsConfig(engine=asked)), tmp_path)
     assert second.path != first.path and not second.entries
     second.get(*pair)
     assert second.misses == 1  # simulated by its own engine, not read from the other's

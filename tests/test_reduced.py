@@ -1,4 +1,4 @@
-"""The reduced engine (snake_bullet/sim/reduced.py): the World interface, its refusals,
+"""The reduced engine (snake_bullet/sim/reduced.py): the BulletWorld interface, its refusals,
 exact invariances, and agreement with converged PyBullet, with the negative controls
 that must fail it (docs/physics.md#the-reduced-engine)."""
 
@@ -12,6 +12,7 @@ import pytest
 from snake_bullet.cache.primitive import mirror_value, simulate_primitive
 from snake_bullet.errors import ConfigError
 from snake_bullet.poses import body_points, compose, relative
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import make_world
 from snake_bullet.sim.reduced import ReducedWorld, simulate
@@ -22,12 +23,12 @@ REDUCED = PhysicsConfig(engine="reduced")
 
 
 def test_the_seam_builds_a_reduced_world():
-    with make_world(3, physics=REDUCED) as world:
+    with make_world(Body(units=3, physics=REDUCED)) as world:
         assert isinstance(world, ReducedWorld)
 
 
 def test_simulate_is_simulate_primitive_on_a_reduced_world():
-    """The one-call primitive equals the protocol run through the World interface, bit
+    """The one-call primitive equals the protocol run through the BulletWorld interface, bit
     for bit (the cache uses the latter)."""
     with ReducedWorld(9, physics=REDUCED) as world:
         expected = simulate_primitive(world, SHAPE, TARGET, 0.1)
@@ -175,10 +176,10 @@ def test_agrees_with_converged_pybullet_and_the_controls_do_not():
     """The reduced engine at 960 Hz agrees with PyBullet at 960 Hz and 1000 solver
     iterations on both pairs; without btMultiBody's damping, or with the tangential and
     lateral coefficients swapped, it does not (~7 s, the PyBullet reference)."""
-    from snake_bullet.sim.world import World
+    from snake_bullet.sim.bullet_world import BulletWorld
 
     reduced = dataclasses.replace(CONVERGED, engine="reduced")
-    with World(15, physics=CONVERGED) as world:
+    with BulletWorld(15, physics=CONVERGED) as world:
         references = [simulate_primitive(world, s, t, 0.1) for s, t in PAIRS_15]
     for (shape, target), reference in zip(PAIRS_15, references, strict=True):
         assert _agrees(simulate(15, None, reduced, shape, target, 0.1), reference)

@@ -43,6 +43,7 @@ from snake_bullet.propagation import parse_action_string
 from snake_bullet.robot.generator import load_spec, urdf_text
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import plan_targets
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.storage import read_checked_arrays
 from training import run as run_module
@@ -63,7 +64,6 @@ from training.run import (
     CHECKPOINT_VERSION,
     Interrupted,
     Run,
-    check_train_feasible,
     train,
 )
 from training.study.markov import markov_check
@@ -266,10 +266,11 @@ API: list[tuple[str, Callable[[Path], Any], type[SnakeBulletError], tuple[str, .
      ("backend", "'cached'", "got 'gpu'")),
     ("backend-file", lambda t: load_config(_write(t, 'backend = "gpu"\n')), ConfigError,
      ("backend", "got 'gpu'")),
-    ("backend-factory", lambda t: make_backend("gpu", UnitSpec(), 2, PhysicsConfig(), None,
-     (0.0, 0.0, 0.0)), ConfigError, ("backend", "got 'gpu'")),
-    ("cache-native", lambda t: PrimitiveCache(UnitSpec(), 2, PhysicsConfig(friction="native"),
-     t), CacheError, ("expected friction 'coulomb'", "got 'native'")),
+    ("backend-factory", lambda t: make_backend("gpu", Body(units=2), None, (0.0, 0.0, 0.0)),
+     ConfigError, ("backend", "got 'gpu'")),
+    ("cache-native",
+     lambda t: PrimitiveCache(Body(units=2, physics=PhysicsConfig(friction="native")), t),
+     CacheError, ("expected friction 'coulomb'", "got 'native'")),
     ("key-typo", lambda t: load_config(_write(t, "[learning]\ntrails = 5\n")), ConfigError,
      ("'learning.trails'", "did you mean 'trials'")),
     ("key-typo-mapping", lambda t: from_mapping(TrainConfig, {"robt": {}}), ConfigError,
@@ -347,26 +348,29 @@ def test_api_raises_the_package_error_naming_expected_and_actual(
         assert fragment in message, message
 
 
-def test_a_full_backend_body_the_physics_cannot_step_is_refused_before_its_urdf(
+def test_a_pybullet_body_the_physics_cannot_step_is_refused_before_its_urdf(
     tmp_path: Path, monkeypatch
 ):
-    """``train --backend full --units 1000``: 19,840 solver iterations per substep, over
-    the 1,000 that bound a step, refused by the feasibility check before any URDF is
-    generated (about 3.5 s at N = 1000) or anything is written.
+    """``train --units 1000`` on PyBullet: 19,840 solver iterations per substep, over the
+    1,000 that bound a step, refused when the config's :class:`Body` is made (the PyBullet
+    record's ``check_body``), on either backend, before any URDF is generated (about 3.5 s
+    at N = 1000) or anything is written.
 
-    Mutation: dropping the full-backend ``iterations_for`` from ``check_train_feasible``
-    (training/run.py) fails this (the world builds the URDF before it refuses).
+    Mutation: dropping ``check_body`` from the PyBullet engine record fails this (the
+    world then builds the URDF before it refuses).
     """
 
     def no_urdf(*args: Any, **kwargs: Any) -> str:
         raise AssertionError("generated the URDF before refusing")
 
-    monkeypatch.setattr("snake_bullet.sim.world.urdf_text", no_urdf)
-    config = _tiny(**{"robot.units": 1000, "backend": "full"})
+    monkeypatch.setattr("snake_bullet.sim.bullet_world.urdf_text", no_urdf)
+    monkeypatch.setattr("snake_bullet.cache.memo.urdf_text", no_urdf)
+    for backend in ("continuous", "cached"):
+        with pytest.raises(ConfigError, match="1000 units needs 19840 solver iterations"):
+            _tiny(**{"robot.units": 1000, "backend": backend})
     with pytest.raises(ConfigError, match="1000 units needs 19840 solver iterations"):
-        check_train_feasible(config)
-    with pytest.raises(ConfigError, match="solver iterations"):
-        train(config, tmp_path / "run", cache_dir=str(tmp_path / "cache"), jobs=1)
+        Body(units=1000)
+    assert Body(units=1000, physics=PhysicsConfig(engine="reduced")).units == 1000
     assert sorted(tmp_path.iterdir()) == []
 
 
@@ -564,7 +568,7 @@ def test_a_corrupted_cache_is_reported_and_rebuilt_identically(
     for label, damaged in _damages(cache_file.read_bytes(), flips=4)[::3]:
         _put(cache_file, damaged)
         notes: list[str] = []
-        loaded = PrimitiveCache(spec, units, physics, cache, notify=notes.append)
+        loaded = PrimitiveCache(Body(spec, units, physics), cache, notify=notes.append)
         assert len(loaded) == 0 and loaded.dirty, label
         assert len(notes) == 1 and "corrupted" in notes[0] and "rebuilding" in notes[0], label
     # Through the CLI: the run goes on, says so on stderr, and rewrites the same cache.

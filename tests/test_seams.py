@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from fakes import FakeBackend, learner_config
 
-from snake_bullet.backends import Backend, CachedBackend, FullBackend, choose_backend
+from snake_bullet.backends import Backend, CachedBackend, ContinuousBackend, choose_backend
 from snake_bullet.errors import ConfigError, RunDirError
 from snake_bullet.poses import Pose
 from snake_bullet.robot.unit import UnitSpec
@@ -35,7 +35,7 @@ def test_the_protocol_names_exactly_what_its_users_call() -> None:
     assert declared == PROTOCOL
 
 
-@pytest.mark.parametrize("cls", [CachedBackend, FullBackend, FakeBackend])
+@pytest.mark.parametrize("cls", [CachedBackend, ContinuousBackend, FakeBackend])
 def test_every_backend_implements_the_whole_protocol(cls: type) -> None:
     missing = {m for m in PROTOCOL if not hasattr(cls, m) and m not in typing.get_type_hints(cls)}
     assert not missing
@@ -116,11 +116,14 @@ def test_no_module_probes_a_backend_for_attributes(module: str) -> None:
     ("requested", "friction", "default", "chosen", "noted"),
     [
         (None, "coulomb", "cached", "cached", False),
-        (None, "native", "cached", "full", True),  # the fallback, said out loud
-        (None, "native", "full", "full", False),
-        (None, "coulomb", "full", "full", False),
+        (None, "native", "cached", "continuous", True),  # the fallback, said out loud
+        (None, "native", "continuous", "continuous", False),
+        (None, "coulomb", "continuous", "continuous", False),
         ("cached", "native", "cached", "cached", False),  # explicit: the cache refuses it
-        ("full", "coulomb", "cached", "full", False),
+        ("continuous", "coulomb", "cached", "continuous", False),
+        # ``full`` is the documented alias of ``continuous``, as request and as default.
+        ("full", "coulomb", "cached", "continuous", False),
+        (None, "coulomb", "full", "continuous", False),
     ],
 )
 def test_choose_backend(requested, friction, default, chosen, noted) -> None:
@@ -137,7 +140,7 @@ def test_choose_backend_refuses_unknown_names() -> None:
 
 def test_train_and_rollout_share_the_fallback(capsys, monkeypatch, tmp_path: Path) -> None:
     """``train --friction native`` and ``rollout --friction native`` both fall back to the
-    full backend through :func:`choose_backend` (mutation tried: rollout picking
+    continuous backend through :func:`choose_backend` (mutation tried: rollout picking
     ``cached`` by itself is caught by the recorded choice)."""
     from training.cli import rollout as rollout_cli
     from training.cli.train import config_from_args
@@ -155,7 +158,7 @@ def test_train_and_rollout_share_the_fallback(capsys, monkeypatch, tmp_path: Pat
         },
     )
     config = config_from_args(parser_args())
-    assert config.backend == "full"
+    assert config.backend == "continuous"
     assert "heading dependent" in capsys.readouterr().err
 
     seen: list[str] = []
@@ -168,7 +171,7 @@ def test_train_and_rollout_share_the_fallback(capsys, monkeypatch, tmp_path: Pat
 
     monkeypatch.setattr(rollout_cli, "choose_backend", spy)
     assert main(["rollout", "--units", "2", "--actions", "+", "--friction", "native"]) == 0
-    assert seen == ["full"]
+    assert seen == ["continuous"]
 
 
 @pytest.fixture

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from snake_bullet.cache.cost import MS_AT_9
 from snake_bullet.errors import ConfigError
+from snake_bullet.sim.engines import BULLET_MS_AT_9
 from training.cli import main
 from training.learner.config import load_config
 from training.report.sweep_results import (
@@ -183,9 +183,10 @@ def test_cost_estimate_of_a_grid() -> None:
     assert est["max_agent_steps"] == 4 * 100 * 400
     # reachable (shape, target) pairs from straight: N = 7 -> 1100, N = 9 -> 4108
     assert est["primitives_per_n"] == {7: 1100, 9: 4108}
-    # The one fill cost model (snake_bullet.cache.cost): N <= 9 costs MS_AT_9 per
+    # The one fill cost model (the PyBullet engine record): N <= 9 costs BULLET_MS_AT_9 per
     # primitive, one primitive per mirror couple.
-    assert est["cold_fill_cpu_hours"] == pytest.approx((1100 + 4108) / 2 * MS_AT_9 / 1000 / 3600)
+    expected = (1100 + 4108) / 2 * BULLET_MS_AT_9 / 1000 / 3600
+    assert est["cold_fill_cpu_hours"] == pytest.approx(expected)
 
 
 def test_study_figures_per_encoding_and_goal(study, tmp_path: Path) -> None:

@@ -72,13 +72,13 @@ def test_evaluate_rewrites_figure_and_summary(tmp_path, cache, capsys) -> None:
     assert "greedy policy" in capsys.readouterr().out
 
 
-def test_native_friction_falls_back_to_the_full_backend(tmp_path, capsys) -> None:
+def test_native_friction_falls_back_to_the_continuous_backend(tmp_path, capsys) -> None:
     out = tmp_path / "run"
     args = ["train", "--units", "2", "--past", "1", "--trials", "2", "--friction", "native"]
     assert main([*args, "--out", str(out)]) == 0
-    assert "using the full backend" in capsys.readouterr().err
+    assert "using the continuous backend" in capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["backend"] == "full"
+    assert summary["backend"] == "continuous"
 
 
 def test_evaluate_writes_a_gif(tmp_path, cache) -> None:
@@ -120,7 +120,7 @@ def test_resume_refuses_a_checkpoint_from_another_config(tmp_path, cache, capsys
 )
 def test_the_fill_choice_follows_the_pair_count(units, overrides, expected) -> None:
     from snake_bullet.propagation import reachable_pair_count
-    from training.learner.task import PREFILL_MAX_PAIRS, should_prefill
+    from training.learner.assembly import PREFILL_MAX_PAIRS, should_prefill
 
     config = load_config(**{"robot.units": units, **overrides})
     assert should_prefill(config) is (expected is not None)

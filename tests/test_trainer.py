@@ -17,6 +17,7 @@ from fakes import SteeringBackend, constant_backend, learner_config, steering_tr
 from snake_bullet.errors import CorruptFileError
 from snake_bullet.poses import compose
 from snake_bullet.storage import read_checked_arrays, write_checked_arrays
+from training.learner.assembly import Episode, make_graph
 from training.learner.encoding import StateEncoder, goal_observation
 from training.learner.policy import boltzmann_choice
 from training.learner.qtable import QTable
@@ -27,7 +28,6 @@ from training.learner.task import (
     SUCCESS,
     TIMEOUT,
     ReachTask,
-    make_graph,
 )
 from training.learner.trainer import Trainer
 
@@ -58,7 +58,7 @@ def _start_observation(config):
 def _task(config, backend):
     graph = make_graph(config)
     encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
-    return ReachTask(config, backend, graph, encoder)
+    return Episode(ReachTask(config.task), backend, graph, encoder)
 
 
 # -- hand-worked updates -------------------------------------------------------------------
@@ -294,7 +294,7 @@ def _replay(config, trials: int):
     graph = make_graph(config)
     backend = SteeringBackend(graph, config.task.actions_deg, gain=0.3)
     encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
-    task = ReachTask(config, backend, graph, encoder)
+    task = Episode(ReachTask(config.task), backend, graph, encoder)
     n_actions = len(config.task.actions_deg)
     q = QTable(encoder.n_states, n_actions, config.learning.qtable_budget_mb)
     lr = config.learning

@@ -1,4 +1,4 @@
-"""Physical invariants of ``World`` (through ``snake_bullet.rollout``), kept fast.
+"""Physical invariants of ``BulletWorld`` (through ``snake_bullet.rollout``), kept fast.
 
 Numbers quoted in comments were measured with the defaults (coulomb friction,
 μ_t/μ_l = 0.2/20, 240 Hz, 20 solver iterations); ``docs/physics.md`` has the tables.
@@ -21,8 +21,8 @@ from snake_bullet.rollout import (
     rollout,
     summarize,
 )
+from snake_bullet.sim.bullet_world import BulletWorld
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.world import World
 
 YAWS = (0.0, 0.5, 0.79, 2.0, 3.0)
 #: N = 5 over 20 bouncing steps: ~0.05 m and ~0.24 rad, cheap (~0.2 s a rollout).
@@ -91,7 +91,7 @@ def test_default_rate_agrees_with_twice_the_rate():
 def test_two_interleaved_worlds_match_a_solo_run():
     plan = plan_targets(3, bouncing_gait(8))
     solo = rollout(3, bouncing_gait(8), pose=(0.0, 0.0, 0.4))
-    with World(3, pose=(0.0, 0.0, 0.4)) as a, World(3, pose=(0.0, 0.0, 0.4)) as b:
+    with BulletWorld(3, pose=(0.0, 0.0, 0.4)) as a, BulletWorld(3, pose=(0.0, 0.0, 0.4)) as b:
         for targets in plan:
             a.step(targets)
             b.step(targets)
@@ -102,7 +102,7 @@ def test_two_interleaved_worlds_match_a_solo_run():
 
 
 def test_close_is_idempotent_and_a_closed_world_says_so():
-    world = World(2)
+    world = BulletWorld(2)
     world.close()
     world.close()
     for use in (
@@ -113,7 +113,7 @@ def test_close_is_idempotent_and_a_closed_world_says_so():
     ):
         with pytest.raises(ConfigError, match="closed"):
             use()
-    with World(2) as scoped:
+    with BulletWorld(2) as scoped:
         pass
     scoped.close()  # after __exit__: still fine
 
@@ -149,7 +149,7 @@ def test_bouncing_gait_stays_within_the_limit():
     assert max(abs(a) for targets in plan for a in targets) == 25
 
 
-class _WorldWithVisuals(World):
+class _WorldWithVisuals(BulletWorld):
     """The body as loaded before visual shapes were skipped."""
 
     _load_flags = 0
@@ -161,7 +161,7 @@ def test_skipping_visual_shapes_leaves_every_primitive_bit_identical(units):
 
     zigzag = tuple(5 * (-1) ** i for i in range(units))
     pairs = [((0,) * units, (5,) + (0,) * (units - 1)), (zigzag, (0, *zigzag[:-1]))]
-    with World(units) as lean, _WorldWithVisuals(units) as full:
+    with BulletWorld(units) as lean, _WorldWithVisuals(units) as full:
         # Without the URDF visuals PyBullet draws the collision shapes in plain white.
         head_colour = (0.9, 0.4, 0.1, 1.0)
         assert lean.client.getVisualShapeData(lean.body)[0][7] == (1.0, 1.0, 1.0, 1.0)

@@ -52,11 +52,13 @@ from snake_bullet.storage import (
     read_checked_arrays,
     write_checked_arrays,
 )
+from training.learner.assembly import should_prefill
 from training.learner.config import TrainConfig, diff_configs, load_config
 from training.learner.metrics import outcome_counts, rate_per, success_rate_last
 from training.learner.qtable import QTable
-from training.learner.task import OUTCOMES, SUCCESS, should_prefill
+from training.learner.task import OUTCOMES, SUCCESS
 from training.learner.trainer import History, Trainer
+from training.learners.base import LEARNER_FILE, learner_record, make_learner
 from training.report import plots
 
 CHECKPOINT = "checkpoint.sbc"
@@ -337,9 +339,9 @@ def train(
             run.create(trainer)
 
         every = config.learning.checkpoint_every
-        # Progress more often than checkpoints (every trial on the slow full backend); the
+        # Progress more often than checkpoints (every trial on the slow continuous backend); the
         # chunk divides the checkpoint interval, so checkpoints stay at its multiples.
-        chunk = 1 if config.backend == "full" else math.gcd(every, 50)
+        chunk = 1 if config.backend == "continuous" else math.gcd(every, 50)
 
         def on_chunk(t: Trainer, n: int) -> None:
             done = len(t.history)
@@ -372,6 +374,50 @@ def train(
             ) from None
 
 
+def train_learner(
+    config: TrainConfig, learner: str, out: str | Path, *, cache_dir: str | None = None
+) -> dict[str, Any]:
+    """Train a learner other than the paper's (``train --learner NAME``) into ``out``.
+
+    Written all at once (a hidden sibling renamed into place), so a failure leaves no run
+    directory: ``config.toml``, ``learner.json`` (which learner, for loading), what the
+    learner saves (its table, model or parameters), ``history.csv`` and ``summary.json``.
+    These runs are not checkpointed; ``--resume`` is the paper learner's.
+    """
+    record = learner_record(learner)
+    record.require()
+    run = Run(out, config)  # the same refusals as the paper's runs, before any work
+    start = time.perf_counter()
+    staging = run.dir.parent / f".{run.dir.name}.{os.getpid()}-{time.time_ns()}.new"
+    with make_learner(learner, config, cache_dir) as model:
+        model.fit()
+        greedy = model.greedy_rollout()
+        history = model.history
+        summary: dict[str, Any] = {
+            "learner": learner,
+            "trials": len(history),
+            "success_rate_last_10pct": success_rate_last(history.outcome) if history else None,
+            "outcomes": outcome_counts(history.outcome),
+            "greedy": {"outcome": greedy["outcome"], "steps": greedy["steps"]},
+            "backend": config.backend,
+            "primitives_simulated": model.primitives_simulated,
+            "wall_s": round(time.perf_counter() - start, 2),
+        }
+        try:
+            run.dir.parent.mkdir(parents=True, exist_ok=True)
+            staging.mkdir()
+            atomic_write_text(staging / "config.toml", config.to_toml())
+            atomic_write_text(staging / LEARNER_FILE, json.dumps({"learner": learner}) + "\n")
+            model.save(staging)
+            atomic_write_text(staging / "history.csv", history_csv(history))
+            atomic_write_text(staging / "summary.json", json.dumps(summary, indent=2) + "\n")
+            os.rename(staging, run.dir)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return summary
+
+
 def prefill_cache(trainer: Trainer, jobs: int | None = None) -> int:
     """Simulate every reachable primitive missing from the trainer's cache, in parallel."""
     from snake_bullet.backends import CachedBackend
@@ -401,12 +447,10 @@ def check_train_feasible(
     reaches are simulated: at worst a new mirror couple every step, ``trials`` trials of
     ``task.max_steps`` steps, and never more than the reachable pairs.  That worst case
     in the engine's cost model (:func:`snake_bullet.cache.cost.estimated_seconds`) is
-    what is refused past :data:`MAX_ON_DEMAND_HOURS`.  A full-backend PyBullet body too
-    long for its solver (its iterations, :meth:`PhysicsConfig.iterations_for`) is refused
-    before its URDF is built.
+    what is refused past :data:`MAX_ON_DEMAND_HOURS`.  A PyBullet body too long for its
+    solver is refused earlier, when the config's :class:`~snake_bullet.sim.body.Body` is
+    made.
     """
-    if config.backend == "full" and config.physics.engine == "pybullet":
-        config.physics.iterations_for(config.robot.units)
     if config.backend != "cached":
         return None
     task, units, physics = config.task, config.robot.units, config.physics

@@ -16,7 +16,7 @@ On demand: a miss is simulated together with the missing pairs just ahead of it
 in the propagation graph (breadth first from the successor, up to
 ``lookahead``), the needed one first; the trainer goes on as soon as *its* pair
 is back, while the workers finish the look-ahead.  Every primitive is a pure
-function of its pair (``World.reset`` rebuilds the world), so the order never
+function of its pair (``BulletWorld.reset`` rebuilds the world), so the order never
 changes a value and an on-demand run equals a prefilled one.
 """
 
@@ -41,8 +41,7 @@ from snake_bullet.propagation import (
     reachable_pairs,
     within_limit,
 )
-from snake_bullet.robot.unit import UnitSpec
-from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.body import Body
 
 Result = tuple[Key, Value]
 #: Longest wait for one primitive from a worker (a dead worker would otherwise hang us).
@@ -52,12 +51,12 @@ WAIT_SECONDS = 300.0
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float) -> None:
+def _init_worker(body: Body, coast: float) -> None:
     from snake_bullet.sim.engines import make_world
 
     # Ctrl-C and SIGTERM are the parent's to handle; it terminates the pool.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _WORKER["world"] = make_world(units, spec, physics)
+    _WORKER["world"] = make_world(body)
     _WORKER["coast"] = coast
 
 
@@ -78,10 +77,8 @@ def chunked(pairs: Sequence[Key], size: int) -> list[list[Key]]:
 class Simulator:
     """``jobs`` spawned PyBullet workers, or this process for one job (a context manager)."""
 
-    def __init__(
-        self, spec: UnitSpec, units: int, physics: PhysicsConfig, jobs: int, coast: float
-    ) -> None:
-        self.spec, self.units, self.physics, self.coast = spec, units, physics, coast
+    def __init__(self, body: Body, jobs: int, coast: float) -> None:
+        self.body, self.coast = body, coast
         self.jobs = max(1, int(jobs))
         self.pool: Any = None
         #: One job: this process's own world (not the workers' module global, so several
@@ -93,7 +90,7 @@ class Simulator:
             if self._world is None:
                 from snake_bullet.sim.engines import make_world
 
-                self._world = make_world(self.units, self.spec, self.physics)
+                self._world = make_world(self.body)
         elif self.pool is None:
             import multiprocessing
 
@@ -101,7 +98,7 @@ class Simulator:
             self.pool = context.Pool(
                 self.jobs,
                 initializer=_init_worker,
-                initargs=(self.spec, self.units, self.physics, self.coast),
+                initargs=(self.body, self.coast),
             )
         return self
 
@@ -188,7 +185,7 @@ def fill(
     if not todo:
         return 0
     coast = cache.validity.coast_duration
-    sim = Simulator(cache.spec, cache.units, cache.physics, jobs, coast)
+    sim = Simulator(cache.body, jobs, coast)
     with sigterm_as_interrupt(), sim:
         for results in sim.map(todo, chunk_size):
             cache.add(results)
@@ -247,9 +244,7 @@ class OnDemand:
         self.jobs = max(1, int(jobs))
         #: Pairs kept ready beyond the one needed; 0 with one job (nothing runs beside us).
         self.lookahead = (8 * self.jobs if self.jobs > 1 else 0) if lookahead is None else lookahead
-        self.sim = Simulator(
-            cache.spec, cache.units, cache.physics, self.jobs, cache.validity.coast_duration
-        )
+        self.sim = Simulator(cache.body, self.jobs, cache.validity.coast_duration)
         self.inflight: dict[Key, Any] = {}
         self.pending: deque[Key] = deque()
         self.simulated = 0

@@ -23,8 +23,7 @@ from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.cache.primitive import Key, canonical_pairs
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.interrupts import sigterm_as_interrupt
-from snake_bullet.robot.unit import UnitSpec
-from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.body import Body
 
 
 def import_ray() -> Any:
@@ -81,13 +80,11 @@ def check_ray_address(address: str | None, timeout_s: float = RAY_CONNECT_TIMEOU
     )
 
 
-def simulate_shard(
-    spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float, shard: Sequence[Key]
-) -> list[Result]:
+def simulate_shard(body: Body, coast: float, shard: Sequence[Key]) -> list[Result]:
     """One Ray task: a fresh world, the shard's primitives in order."""
     from snake_bullet.sim.engines import make_world
 
-    world = make_world(units, spec, physics)
+    world = make_world(body)
     try:
         return simulate_in(world, coast, shard)
     finally:
@@ -133,7 +130,7 @@ def ray_fill(
                 initial=couples - len(todo),
             ) as bar,
         ):
-            args = (cache.spec, cache.units, cache.physics, cache.validity.coast_duration)
+            args = (cache.body, cache.validity.coast_duration)
             waiting = [task.remote(*args, s) for s in chunked(todo, shard_size)]
             while waiting:
                 ready, waiting = ray.wait(waiting, num_returns=1)

@@ -47,14 +47,14 @@ from snake_bullet.cache.primitive import (
     mirror_value,
     simulate_primitive,
 )
-from snake_bullet.cache.sources import PACKAGE_ROOT, import_closure
+from snake_bullet.cache.sources import PACKAGE_ROOT, import_closure, imported_modules, module_file
 from snake_bullet.cache.store import CacheStore
 from snake_bullet.errors import CacheError
 from snake_bullet.poses import Pose
 from snake_bullet.robot.generator import urdf_text
-from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
-from snake_bullet.sim.engines import engine_module, engine_version
+from snake_bullet.sim.engines import engine_module, engine_record, engine_version
 from snake_bullet.storage import default_cache_dir
 
 __all__ = [
@@ -86,33 +86,58 @@ def simulation_sources(
     physics: PhysicsConfig | None = None, root: Path | None = None
 ) -> tuple[Path, ...]:
     """Every module whose code changes what a primitive of ``physics``'s engine is (the
-    URDF text is hashed as such, so the robot package is covered through its output)."""
+    URDF text is hashed as such, so the robot package is covered through its output).
+
+    An engine registered from outside the package (a plugin, a test's toy engine) adds
+    its own module's file and the package modules that file imports."""
+    root = PACKAGE_ROOT if root is None else root
     engine = engine_module(physics if physics is not None else PhysicsConfig())
-    return import_closure((*SIMULATION_ENTRIES, engine), PACKAGE_ROOT if root is None else root)
+    entries: list[str] = list(SIMULATION_ENTRIES)
+    external: list[Path] = []
+    if module_file(engine, root) is not None:
+        entries.append(engine)
+    else:
+        path = external_module_file(engine)
+        external.append(path)
+        entries.extend(sorted(imported_modules(path, root)))
+    return (*external, *import_closure(entries, root))
+
+
+def external_module_file(name: str) -> Path:
+    """The source file of a module outside the package (found, not imported)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec(name)
+    if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
+        raise CacheError(f"engine module {name!r} has no Python source file to hash")
+    return Path(spec.origin)
 
 
 def simulation_source(physics: PhysicsConfig | None = None, root: Path | None = None) -> str:
-    """The text of every simulation module, each prefixed by its path in the package."""
+    """The text of every simulation module, each prefixed by its path in the package
+    (an engine module from outside it: by its file name)."""
     root = PACKAGE_ROOT if root is None else root
+
+    def label(path: Path) -> str:
+        return path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
+
     return "".join(
-        f"== {path.relative_to(root).as_posix()}\n{path.read_text(encoding='utf-8')}"
+        f"== {label(path)}\n{path.read_text(encoding='utf-8')}"
         for path in simulation_sources(physics, root)
     )
 
 
-def physics_key(
-    spec: UnitSpec, units: int, physics: PhysicsConfig, validity: Validity = DEFAULT_VALIDITY
-) -> str:
+def physics_key(body: Body, validity: Validity = DEFAULT_VALIDITY) -> str:
     """Hash of everything that changes a primitive or its acceptance: URDF text, physics
     (the engine's name included), validity bounds, simulation source, the engine's
     library versions, protocol and format."""
     payload = json.dumps(
         {
-            "urdf": urdf_text(spec, units),
-            "physics": physics.as_dict(),
+            "urdf": urdf_text(body.spec, body.units),
+            "physics": body.physics.as_dict(),
             "validity": validity.as_dict(),
-            "source": hashlib.sha256(simulation_source(physics).encode()).hexdigest(),
-            "engine": engine_version(physics),
+            "source": hashlib.sha256(simulation_source(body.physics).encode()).hexdigest(),
+            "engine": engine_version(body.physics),
             "protocol": PROTOCOL,
             "version": VERSION,
         },
@@ -135,22 +160,21 @@ class PrimitiveCache:
 
     def __init__(
         self,
-        spec: UnitSpec,
-        units: int,
-        physics: PhysicsConfig,
+        body: Body,
         cache_dir: str | os.PathLike[str] | None = None,
         validity: Validity = DEFAULT_VALIDITY,
         notify: Callable[[str], None] | None = None,
     ) -> None:
+        physics, units = body.physics, body.units
         if physics.friction != CACHE_FRICTION:
             raise CacheError(
                 f"the primitive cache needs rotation-invariant friction: expected friction "
                 f"{CACHE_FRICTION!r}, got {physics.friction!r} (its motion depends on the world "
-                "heading); use --backend full"
+                "heading); use --backend continuous"
             )
-        self.spec, self.units, self.physics = spec, units, physics
+        self.body = body
         self.validity = validity
-        self.key = physics_key(spec, units, physics, validity)
+        self.key = physics_key(body, validity)
         directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
         self.path = cache_file(directory, units, self.key)
         self.notify = notify or (lambda message: print(message, file=sys.stderr))
@@ -174,6 +198,14 @@ class PrimitiveCache:
         )
         self._unflushed: list[tuple[Key, Value]] = []
         self._load()
+
+    @property
+    def units(self) -> int:
+        return self.body.units
+
+    @property
+    def physics(self) -> PhysicsConfig:
+        return self.body.physics
 
     # -- persistence (snake_bullet.cache.store: checked base file + journal) -----------
     def _load(self) -> None:
@@ -222,12 +254,8 @@ class PrimitiveCache:
                 f"physics: {v.coast_duration:g} s after it the head still drifts "
                 f"{value[4]:.3g} m and turns {math.degrees(value[5]):.3g}° (cache limits "
                 f"{v.max_drift:g} m, {math.degrees(v.max_turn):.3g}°); raise "
-                + (
-                    "physics.solver_iterations(_per_unit)"
-                    if self.physics.engine == "pybullet"
-                    else "physics.hz"
-                )
-                + " or use --backend full"
+                + engine_record(self.physics.engine).drift_hint
+                + " or use --backend continuous"
             )
 
     def get(self, shape: Shape, target: Shape) -> Pose:
@@ -238,7 +266,7 @@ class PrimitiveCache:
             if self._world is None:
                 from snake_bullet.sim.engines import make_world
 
-                self._world = make_world(self.units, self.spec, self.physics)
+                self._world = make_world(self.body)
             value = simulate_primitive(self._world, key[0], key[1], self.validity.coast_duration)
             self.misses += 1
             self.add([(key, value)])

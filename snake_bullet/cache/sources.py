@@ -26,7 +26,7 @@ NOT_WALKED = ("snake_bullet.robot",)
 
 
 def module_file(name: str, root: Path = PACKAGE_ROOT) -> Path | None:
-    """The source file of module ``name`` (``snake_bullet.sim.world``) under ``root``."""
+    """The source file of module ``name`` (``snake_bullet.sim.bullet_world``) under ``root``."""
     if name != PACKAGE and not name.startswith(PACKAGE + "."):
         return None
     parts = name.split(".")[1:]

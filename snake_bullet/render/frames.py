@@ -5,7 +5,7 @@ plots.  :class:`SceneRenderer` owns one PyBullet DIRECT client that is never
 stepped: it holds a ground, the snake and an optional goal disc, poses the
 snake kinematically (``resetBasePositionAndOrientation`` + ``resetJointState``)
 and draws it with the CPU ``ER_TINY_RENDERER``, so it needs no GUI, display or
-GPU.  The cached backend has no live scene at all, and the full backend's
+GPU.  The cached backend has no live scene at all, and the continuous backend's
 world is left untouched by rendering.  :func:`render_frames` turns a recorded
 trajectory into frames and :func:`write_gif` writes them with imageio.  Where
 the camera looks is :mod:`snake_bullet.render.cameras` (plain geometry).

@@ -6,7 +6,7 @@ stepped: each :meth:`GuiViewer.show` places the generated URDF (with its visuals
 head pose and joint angles with ``resetBasePositionAndOrientation`` and
 ``resetJointState``, drops a trail marker, and points the debug visualizer camera at
 the head (``resetDebugVisualizerCamera``).  Whatever produced the state (the primitive
-memo, or a live world of the full backend) is left alone.
+memo, or a live world of the continuous backend) is left alone.
 
 ``show`` paces itself: it waits until ``period`` seconds have passed since the previous
 ``show`` and then draws, so frame ``k`` appears ``k × period`` after the first (one

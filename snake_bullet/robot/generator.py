@@ -56,7 +56,7 @@ _ALONG_X = (math.pi / 2, 0.0, math.pi / 2)
 #: Most units a snake may have: every command, config and the env refuse more before any
 #: work.  A 1000-unit URDF takes about 3.5 s to generate; the physics steps at most 58 at
 #: the default solver rule (``PhysicsConfig.iterations_for``), the cache fills at most
-#: N = 17 (``snake_bullet.cache.cost.MAX_PAIRS``); ``--units 1000000000`` used to build a
+#: N = 17 (``snake_bullet.cache.cost.MAX_FILL_PAIRS``); ``--units 1000000000`` used to build a
 #: billion-joint tuple (or URDF) for minutes before anything said no.
 MAX_UNITS = 1000
 

@@ -1,42 +1,52 @@
-"""The rigid-body facts of the PyBullet snake that every other engine must copy.
+"""The body the physics simulates: one unit, how many of them, and the physics that moves them.
 
-PyBullet is the reference formulation, and two of its defaults are not in the URDF:
-
-* **Inertia.** ``loadURDF`` without ``URDF_USE_INERTIA_FROM_FILE`` ignores the URDF's
-  inertia tensor and gives each link the box inertia of its collision compound's
-  bounding box (``btCompoundShape::calculateLocalInertia``), with half extents
-  ``L/2 + 3 mm`` and ``r + 3 mm``: 9.6% more yaw inertia than the URDF's solid cylinder
-  at the default unit (the 3 mm are the collision margins; ``getDynamicsInfo`` matches
-  this formula to 1e-11 at two link sizes).  ``World`` loads without that flag, so its
-  numbers, and the primitive caches filled from it, rest on this inertia.
-* **Damping.** Every btMultiBody link, the base included, carries linear and angular
-  damping 0.04, applied as ``-m v (k1 + k2 |v|)`` and ``-I w (k1 + k2 |w|)`` with
-  ``k1 = k2 = 0.04`` (btMultiBody.cpp); the URDF never sets it.
-
-docs/physics.md#engines measures what each costs when left out.
+One frozen value, validated once when it is made, handed in this one order to the world
+factory (:func:`snake_bullet.sim.engines.make_world`), the primitive cache and the
+backends, so none of them re-checks N or re-derives the unit.  The engine's own limits
+on a body (PyBullet's solver iterations grow with N) are checked here too, through its
+capability record, so an infeasible body is refused before any graph, key or URDF.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
-
-#: btMultiBody's default m_linearDamping = m_angularDamping (btMultiBody.cpp constructor).
-BULLET_DAMPING = 0.04
-#: Margin added to each half extent of the collision AABB whose box inertia PyBullet uses.
-BULLET_AABB_MARGIN = 0.003
-#: ``bullet``: the inertia PyBullet's World simulates; ``urdf``: the URDF's solid cylinder.
-INERTIAS = ("bullet", "urdf")
+from snake_bullet.sim.config import PhysicsConfig
 
 
-def link_inertia(spec: UnitSpec, inertia: str = "bullet") -> tuple[float, float, float]:
-    """Principal inertia (axial x, transverse y, yaw z) of one link about its COM."""
-    if inertia == "urdf":
-        return spec.inertia_diagonal()
-    if inertia != "bullet":
-        raise ConfigError(expected("inertia", f"one of {INERTIAS}", inertia))
-    lx = spec.link_length + 2 * BULLET_AABB_MARGIN
-    lyz = 2 * spec.radius + 2 * BULLET_AABB_MARGIN
-    m = spec.mass
-    transverse = m / 12 * (lx * lx + lyz * lyz)
-    return m / 12 * (2 * lyz * lyz), transverse, transverse
+@dataclass(frozen=True)
+class Body:
+    """``units`` copies of ``spec`` in a chain, simulated with ``physics``."""
+
+    spec: UnitSpec = dataclasses.field(default_factory=UnitSpec)
+    units: int = 9
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.spec, UnitSpec):
+            raise ConfigError(expected("spec", "a UnitSpec", self.spec))
+        if not isinstance(self.physics, PhysicsConfig):
+            raise ConfigError(expected("physics", "a PhysicsConfig", self.physics))
+        validate_units(self.units)
+        from snake_bullet.sim.engines import engine_record
+
+        check = engine_record(self.physics.engine).check_body
+        if check is not None:
+            check(self)
+
+    @property
+    def links(self) -> int:
+        return self.units + 1
+
+    @property
+    def engine(self) -> str:
+        return self.physics.engine
+
+    def replace(self, **changes: Any) -> Body:
+        """This body with some fields changed (validated again: it is a new body)."""
+        return dataclasses.replace(self, **changes)

@@ -1,6 +1,6 @@
 """Owning one PyBullet client: a quiet import and connection, and a deterministic close.
 
-Every class that holds a client (the simulation ``World``, the ``SceneRenderer``)
+Every class that holds a client (the simulation ``BulletWorld``, the ``SceneRenderer``)
 derives from :class:`ClientOwner`, so "many worlds in one process, each closed
 exactly once" is written once.
 """

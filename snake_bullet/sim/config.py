@@ -25,11 +25,6 @@ from typing import Any
 from snake_bullet.errors import ConfigError, expected
 
 FRICTION_MODELS = ("coulomb", "native")
-#: The physics engines behind the seam (snake_bullet/sim/engines.py): PyBullet is the
-#: design card's engine and the default; ``mujoco`` (an optional extra) and ``reduced``
-#: (the exact planar model of a chain with prescribed joints, docs/physics.md) run the
-#: same primitive protocol, friction law and joint trajectory.
-ENGINES = ("pybullet", "mujoco", "reduced")
 #: Bodies up to this many units use ``solver_iterations`` as given; each further unit adds
 #: ``solver_iterations_per_unit`` (the paper's snake has 9).
 SOLVER_BASE_UNITS = 9
@@ -55,12 +50,18 @@ def require_positive(name: str, value: object) -> None:
         raise ConfigError(expected(name, "a finite number > 0", value))
 
 
+def _engines() -> dict[str, Any]:
+    from snake_bullet.sim.engines import ENGINES
+
+    return ENGINES
+
+
 @dataclass(frozen=True)
 class PhysicsConfig:
     """Everything that changes the motion of the snake for a given URDF."""
 
-    #: Which engine simulates: ``pybullet`` (default), ``mujoco`` or ``reduced``
-    #: (docs/physics.md#engines).
+    #: Which engine simulates: a name of :data:`snake_bullet.sim.engines.ENGINES`,
+    #: ``pybullet`` (default), ``mujoco`` or ``reduced`` (docs/physics.md#engines).
     engine: str = "pybullet"
     #: ``coulomb``: explicit per-link anisotropic Coulomb forces in each link's own
     #: frame (rotation invariant, the default); ``native``: PyBullet's
@@ -94,10 +95,24 @@ class PhysicsConfig:
     coulomb_time_constant: float = 1.0 / 120.0
 
     def __post_init__(self) -> None:
-        if self.engine not in ENGINES:
-            raise ConfigError(expected("engine", f"one of {ENGINES}", self.engine))
+        # The engines are the seam's records (snake_bullet/sim/engines.py), which import
+        # this module: looked up at validation time, so a registered engine is known here.
+        from snake_bullet.sim.engines import engine_record
+
+        if not isinstance(self.engine, str):
+            raise ConfigError(expected("engine", "an engine name", self.engine))
+        record = engine_record(self.engine)
         if self.friction not in FRICTION_MODELS:
             raise ConfigError(expected("friction", f"one of {FRICTION_MODELS}", self.friction))
+        laws = record.capabilities.friction_laws
+        if self.friction not in laws:
+            able = [
+                r.name for r in _engines().values() if self.friction in r.capabilities.friction_laws
+            ]
+            raise ConfigError(
+                f"friction: engine {self.engine!r} models {' and '.join(map(repr, laws))} only, "
+                f"got {self.friction!r}; use --engine {' or '.join(able)}"
+            )
         for name in (
             "mu_tangential",
             "mu_lateral",

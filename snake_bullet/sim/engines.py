@@ -1,44 +1,35 @@
-"""The engine seam: what every physics engine offers, and the one factory that picks one.
+"""The engine seam: one record per physics engine, and the one factory that builds a world.
 
-Everything above ``snake_bullet.sim`` (the primitive cache, the backends, rollouts)
-builds its world here and talks to it only through :class:`SnakeWorld`, so an engine is
-added in one place and the cache key can name the module that simulates
-(:func:`engine_module`).
+Everything above ``snake_bullet.sim`` (the primitive cache, the backends, rollouts, the
+CLI) learns what an engine is from its :class:`EngineRecord` in :data:`ENGINES`: the
+module that simulates (hashed into the cache key), the distributions whose versions
+decide its numbers, the install hint, the cost model of one primitive, its capabilities
+(friction laws, contacts beyond the ground, a torque cap) and its factory.  Adding an
+engine is one module and one :func:`register` call; a test registers a toy engine the
+same way (``tests/test_engine_registry.py``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import importlib
+import importlib.util
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from types import TracebackType
-from typing import Protocol, Self
+from typing import TYPE_CHECKING, Protocol, Self
 
 from snake_bullet.errors import ConfigError
 from snake_bullet.poses import Pose
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.scene import FLAT, Scene
 
-#: The module that simulates each engine: the entry of its part of the cache key.
-ENGINE_MODULES = {
-    "pybullet": "snake_bullet.sim.world",
-    "mujoco": "snake_bullet.sim.mujoco_world",
-    "reduced": "snake_bullet.sim.reduced",
-}
-#: The distributions whose versions decide an engine's numbers (hashed into the key).
-ENGINE_DISTRIBUTIONS = {
-    "pybullet": ("pybullet",),
-    "mujoco": ("mujoco",),
-    "reduced": ("numba", "numpy"),
-}
-#: How a user gets an engine that is not installed.
-INSTALL_HINT = {
-    "pybullet": "pip install pybullet",
-    "mujoco": "pip install 'snake-bullet[mujoco]'",
-    "reduced": "pip install numba",
-}
+if TYPE_CHECKING:
+    from snake_bullet.sim.body import Body
 
 
 class SnakeWorld(Protocol):
-    """A flat ground and one N-unit snake, advanced one control step at a time."""
+    """A ground (and its scene) and one N-unit snake, advanced one control step at a time."""
 
     units: int
     spec: UnitSpec
@@ -62,9 +53,93 @@ class SnakeWorld(Protocol):
     ) -> None: ...
 
 
+#: ``factory(body, scene, pose, shape_deg)``: a world of the engine, its library imported
+#: only then, so a refusal (a missing library, an unknown name) costs nothing.
+WorldFactory = Callable[["Body", Scene, Pose, "Sequence[float] | None"], SnakeWorld]
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What an engine can simulate; a request beyond it is refused before any work."""
+
+    #: The friction laws of :data:`snake_bullet.sim.config.FRICTION_MODELS` it models.
+    friction_laws: tuple[str, ...]
+    #: Contacts beyond the flat ground (a :class:`~snake_bullet.sim.scene.Scene`'s pegs).
+    obstacles: bool = False
+    #: Whether its joint servo saturates at the unit's effort (an ideal servo does not).
+    torque_cap: bool = False
+
+
+@dataclass(frozen=True)
+class EngineRecord:
+    """Everything the rest of the package needs to know about one engine."""
+
+    name: str
+    #: The module that simulates: the entry of the engine's part of the cache key.
+    module: str
+    #: Distributions whose versions decide the engine's numbers (hashed into the key).
+    distributions: tuple[str, ...]
+    #: How a user gets the engine's library.
+    install_hint: str
+    #: One line for ``--engine``'s help.
+    summary: str
+    #: Estimated CPU milliseconds of one primitive: ``cost_ms(units, hz)``.
+    cost_ms: Callable[[int, float], float]
+    capabilities: Capabilities
+    factory: WorldFactory
+    #: The settings to raise when a step is not a rigid-motion primitive (the drift refusal).
+    drift_hint: str = "physics.hz"
+    #: Engine-specific refusals of a body, checked once when the :class:`Body` is made.
+    check_body: Callable[[Body], None] | None = field(default=None, repr=False)
+
+    def installed(self) -> bool:
+        """Whether every library of :attr:`distributions` can be imported (``find_spec``:
+        nothing is imported)."""
+        return all(importlib.util.find_spec(name) is not None for name in self.distributions)
+
+
+#: The engines, by the name ``physics.engine`` and ``--engine`` use.  PyBullet is the
+#: design card's engine and the default.
+ENGINES: dict[str, EngineRecord] = {}
+
+
+def register(record: EngineRecord, *, replace: bool = False) -> EngineRecord:
+    """Add ``record`` to :data:`ENGINES` (``replace`` allows redefining a name)."""
+    if not replace and record.name in ENGINES:
+        raise ConfigError(f"engine {record.name!r} is already registered")
+    ENGINES[record.name] = record
+    return record
+
+
+def unregister(name: str) -> None:
+    """Remove an engine (a test's toy engine) from :data:`ENGINES`."""
+    ENGINES.pop(name, None)
+
+
+def engine_names() -> tuple[str, ...]:
+    return tuple(ENGINES)
+
+
+def engine_record(name: str) -> EngineRecord:
+    """The record of engine ``name``; an unknown name is one line listing the known ones."""
+    record = ENGINES.get(name)
+    if record is None:
+        known = ", ".join(ENGINES)
+        raise ConfigError(f"engine: expected one of {known}, got {name!r}")
+    return record
+
+
+def engine_help() -> str:
+    """``--engine``'s help text, from the records."""
+    return "physics engine: " + "; ".join(
+        f"{r.name}{' (default)' if i == 0 else ''}: {r.summary}"
+        for i, r in enumerate(ENGINES.values())
+    )
+
+
 def engine_module(physics: PhysicsConfig) -> str:
     """The module that simulates ``physics``: hashed, with its imports, into the key."""
-    return ENGINE_MODULES[physics.engine]
+    return engine_record(physics.engine).module
 
 
 def require_engine(engine: str) -> None:
@@ -72,13 +147,12 @@ def require_engine(engine: str) -> None:
 
     Checked without importing the library (``find_spec``), so a refusal costs nothing
     and comes before any work."""
-    import importlib.util
-
-    for name in ENGINE_DISTRIBUTIONS[engine]:
+    record = engine_record(engine)
+    for name in record.distributions:
         if importlib.util.find_spec(name) is None:
             raise ConfigError(
                 f"engine {engine!r} needs the {name} package, which is not installed: "
-                f"{INSTALL_HINT[engine]}"
+                f"{record.install_hint}"
             )
 
 
@@ -88,29 +162,111 @@ def engine_version(physics: PhysicsConfig) -> str:
     from importlib import metadata
 
     require_engine(physics.engine)
-    names = ENGINE_DISTRIBUTIONS[physics.engine]
+    names = engine_record(physics.engine).distributions
     return ", ".join(f"{name} {metadata.version(name)}" for name in names)
 
 
+def check_scene(engine: str, scene: Scene) -> None:
+    """Refuse a scene the engine cannot build, in one line naming the engines that can."""
+    if scene.flat or engine_record(engine).capabilities.obstacles:
+        return
+    able = [r.name for r in ENGINES.values() if r.capabilities.obstacles]
+    alternative = f"use --engine {' or '.join(able)}" if able else "no engine models them yet"
+    raise ConfigError(
+        f"engine {engine!r} has no contacts beyond the flat ground, so it cannot simulate "
+        f"{scene.describe()}; {alternative}"
+    )
+
+
 def make_world(
-    units: int,
-    spec: UnitSpec | None = None,
-    physics: PhysicsConfig | None = None,
+    body: Body,
+    scene: Scene = FLAT,
     pose: Pose = (0.0, 0.0, 0.0),
     shape_deg: Sequence[float] | None = None,
 ) -> SnakeWorld:
-    """A world of the engine ``physics`` names, imported only now (the engine's library
-    loads here, so bad input is refused before it)."""
-    physics = physics if physics is not None else PhysicsConfig()
-    require_engine(physics.engine)
-    if physics.engine == "mujoco":
-        from snake_bullet.sim.mujoco_world import MujocoWorld
+    """A world of the engine ``body.physics`` names, imported only now (the engine's
+    library loads here, so bad input is refused before it)."""
+    engine = body.physics.engine
+    require_engine(engine)
+    check_scene(engine, scene)
+    return engine_record(engine).factory(body, scene, pose, shape_deg)
 
-        return MujocoWorld(units, spec, physics, pose, shape_deg)
-    if physics.engine == "reduced":
-        from snake_bullet.sim.reduced import ReducedWorld
 
-        return ReducedWorld(units, spec, physics, pose, shape_deg)
-    from snake_bullet.sim.world import World
+def _constructor(module: str, name: str) -> WorldFactory:
+    """A factory calling ``module.name(units, spec, physics, pose, shape_deg)``."""
 
-    return World(units, spec, physics, pose, shape_deg)
+    def factory(
+        body: Body, scene: Scene, pose: Pose, shape_deg: Sequence[float] | None
+    ) -> SnakeWorld:
+        world_class = getattr(importlib.import_module(module), name)
+        return world_class(body.units, body.spec, body.physics, pose, shape_deg)
+
+    return factory
+
+
+# -- the cost models (ms per primitive at 240 Hz, scaled with the rate) ----------------
+#: PyBullet: 36 ms up to N = 9, then x1.25 per unit (its solver iterations grow with N);
+#: the cost tables in docs/cache.md measure it.
+BULLET_MS_AT_9, BULLET_GROWTH_PER_UNIT = 36.0, 1.25
+
+
+def _bullet_ms(units: int, hz: float) -> float:
+    return BULLET_MS_AT_9 * BULLET_GROWTH_PER_UNIT ** max(0, units - 9) * hz / 240.0
+
+
+def linear_cost(fixed_ms: float, per_link_ms: float) -> Callable[[int, float], float]:
+    """A fixed part plus a part per link at 240 Hz: an engine without an iterative
+    solver (docs/physics.md#speed-per-engine)."""
+
+    def cost(units: int, hz: float) -> float:
+        return (fixed_ms + per_link_ms * (units + 1)) * hz / 240.0
+
+    return cost
+
+
+def _bullet_iterations(body: Body) -> None:
+    """PyBullet's solver iterations grow with N; a body past the bound is refused now."""
+    body.physics.iterations_for(body.units)
+
+
+ALL_FRICTION = ("coulomb", "native")
+
+register(
+    EngineRecord(
+        name="pybullet",
+        module="snake_bullet.sim.bullet_world",
+        distributions=("pybullet",),
+        install_hint="pip install pybullet",
+        summary="Bullet's multibody solver, the design card's engine",
+        cost_ms=_bullet_ms,
+        capabilities=Capabilities(friction_laws=ALL_FRICTION, torque_cap=True),
+        factory=_constructor("snake_bullet.sim.bullet_world", "BulletWorld"),
+        drift_hint="physics.solver_iterations(_per_unit)",
+        check_body=_bullet_iterations,
+    )
+)
+register(
+    EngineRecord(
+        name="mujoco",
+        module="snake_bullet.sim.mujoco_world",
+        distributions=("mujoco",),
+        install_hint="pip install 'snake-bullet[mujoco]'",
+        summary="an independent formulation (the mujoco extra)",
+        cost_ms=linear_cost(1.0, 0.2),
+        capabilities=Capabilities(friction_laws=("coulomb",)),
+        factory=_constructor("snake_bullet.sim.mujoco_world", "MujocoWorld"),
+    )
+)
+register(
+    EngineRecord(
+        name="reduced",
+        module="snake_bullet.sim.reduced",
+        distributions=("numba", "numpy"),
+        install_hint="pip install numba",
+        summary="the exact planar model of a chain with prescribed joints "
+        "(docs/physics.md#engines)",
+        cost_ms=linear_cost(0.05, 0.02),
+        capabilities=Capabilities(friction_laws=("coulomb",)),
+        factory=_constructor("snake_bullet.sim.reduced", "ReducedWorld"),
+    )
+)

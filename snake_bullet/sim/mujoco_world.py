@@ -1,12 +1,12 @@
-"""``MujocoWorld``: the snake of ``snake_bullet.sim.world.World`` simulated in MuJoCo.
+"""``MujocoWorld``: the snake of ``snake_bullet.sim.bullet_world.BulletWorld`` simulated in MuJoCo.
 
-Same interface and the same motion primitive as the PyBullet ``World``: N revolute yaw
+Same interface and the same motion primitive as the PyBullet ``BulletWorld``: N revolute yaw
 joints, N + 1 cylinder links (link_0 = head), joints prescribed by the cosine profile
 through a servo that behaves like PyBullet's converged ``POSITION_CONTROL`` motor,
 ``coulomb`` friction applied per link at its COM, and btMultiBody's default damping.
 
 How PyBullet's behaviour is reproduced (each item read in bullet3 @ 6c888f4 and checked
-against ``World``; see RESULTS.md):
+against ``BulletWorld``; see RESULTS.md):
 
 * **Servo.**  ``btMultiBodyJointMotor`` asks the solver for the joint velocity
   ``kp (θ* − θ)/dt + θ̇ + kd (θ̇* − θ̇)`` (θ̇ the velocity after the explicit forces), and
@@ -27,7 +27,7 @@ against ``World``; see RESULTS.md):
   (from N ≈ 17 on with the default unit).
 * **Friction** (``coulomb`` only; ``native`` is refused): per link, at its COM,
   ``f = −(m/τ) v`` per axis of the link's tangential/lateral frame, clipped to ±μ m g,
-  from the state at the start of the substep.  ``World`` reads links 1..N through
+  from the state at the start of the substep.  ``BulletWorld`` reads links 1..N through
   ``getLinkStates(computeForwardKinematics=0)``: their frames are the cached transforms of
   the start of the *previous* substep, so the force is applied along axes one substep
   old (the components are right: the velocity is rotated into that same stale frame).
@@ -48,10 +48,10 @@ against ``World``; see RESULTS.md):
 
 Speed: the per-substep work (servo command, friction, damping) is one numba kernel, and
 the substep loop runs in numba too, calling ``mj_step1``/``mj_step2`` of the very
-``libmujoco`` the ``mujoco`` module loaded (``engine="loop"``, the default; both are
+``libmujoco`` the ``mujoco`` module loaded (``substep_loop="loop"``, the default; both are
 disk-cached, the MuJoCo functions being passed in as first-class ctypes arguments).
-``engine="hybrid"`` is the compiled kernel driven from a Python loop over the bindings,
-``engine="python"`` the same kernel as plain Python (reference and baseline).  All three
+``substep_loop="hybrid"`` is the compiled kernel driven from a Python loop over the bindings,
+``substep_loop="python"`` the same kernel as plain Python (reference and baseline).  All three
 give bit-identical primitives.  (A numba ``@cfunc`` installed as ``mjcb_control`` was as
 fast but needs process-global state; it was measured and left out.)
 """
@@ -72,8 +72,8 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose, wrap_angle
 from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
-from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.inertia import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset, world_inputs
 from snake_bullet.sim.trajectory import cosine_profile
 
@@ -84,14 +84,14 @@ from snake_bullet.sim.trajectory import cosine_profile
 #: below at a 5° step; under ``discrete`` qacc is the step map itself and kv is free.
 DEFAULT_KV = {"Euler": 1e7, "implicitfast": 1e7, "discrete": 1e9}
 ROOTS = ("planar", "free")
-ENGINES = ("loop", "hybrid", "python")
+SUBSTEP_LOOPS = ("loop", "hybrid", "python")
 #: ``Euler``: the servo is the joints' implicit damping (dof_damping = kv, eulerdamp) plus
 #: an explicit qfrc_applied = kv·u, the same implicit update as a velocity actuator and
 #: the cheapest; its constraint solve uses the plain M, so it is for the planar root only.
 #: ``discrete``: velocity actuators, constraint solve in the implicit metric (contacts
 #: consistent with the stiff servo; needed by the free root).  ``implicitfast``:
 #: velocity actuators, constraint solve in M (planar only, like Euler).
-INTEGRATORS = ("Euler", "discrete", "implicitfast")
+MUJOCO_INTEGRATORS = ("Euler", "discrete", "implicitfast")
 
 
 # -- the model ------------------------------------------------------------------------
@@ -113,8 +113,8 @@ def mjcf_text(
     units = validate_units(units)
     if root not in ROOTS:
         raise ConfigError(expected("root", f"one of {ROOTS}", root))
-    if integrator not in INTEGRATORS:
-        raise ConfigError(expected("integrator", f"one of {INTEGRATORS}", integrator))
+    if integrator not in MUJOCO_INTEGRATORS:
+        raise ConfigError(expected("integrator", f"one of {MUJOCO_INTEGRATORS}", integrator))
     if kv is None:
         kv = DEFAULT_KV[integrator]
     L, r, m = spec.link_length, spec.radius, spec.mass
@@ -302,7 +302,7 @@ class MujocoWorld(ClosesOnExit):
         shape_deg: Sequence[float] | None = None,
         *,
         root: str = "planar",
-        engine: str = "loop",
+        substep_loop: str = "loop",
         inertia: str = "bullet",
         lagged_frames: bool = True,
         damping: float = BULLET_DAMPING,
@@ -323,17 +323,17 @@ class MujocoWorld(ClosesOnExit):
             )  # fmt: skip
         if root not in ROOTS:
             raise ConfigError(expected("root", f"one of {ROOTS}", root))
-        if engine not in ENGINES:
-            raise ConfigError(expected("engine", f"one of {ENGINES}", engine))
+        if substep_loop not in SUBSTEP_LOOPS:
+            raise ConfigError(expected("substep_loop", f"one of {SUBSTEP_LOOPS}", substep_loop))
         if not (isinstance(damping, int | float) and math.isfinite(damping) and damping >= 0):
             raise ConfigError(expected("damping", "a finite number >= 0", damping))
         if integrator is None:
             integrator = "Euler" if root == "planar" else "discrete"
         if root == "free" and integrator != "discrete":
             raise ConfigError(expected("integrator", "'discrete' with the free root", integrator))
-        self.root, self.engine = root, engine
-        if integrator not in INTEGRATORS:
-            raise ConfigError(expected("integrator", f"one of {INTEGRATORS}", integrator))
+        self.root, self.substep_loop = root, substep_loop
+        if integrator not in MUJOCO_INTEGRATORS:
+            raise ConfigError(expected("integrator", f"one of {MUJOCO_INTEGRATORS}", integrator))
         self._integrator = integrator
         self._kv = float(DEFAULT_KV[integrator] if kv is None else kv)
         self._closed = False
@@ -408,7 +408,7 @@ class MujocoWorld(ClosesOnExit):
         q[self._qadr :] = angles
         self._targets = angles.copy()
         mujoco.mj_kinematics(m, d)
-        # The friction frames World sees before its first substep are the current ones.
+        # The friction frames BulletWorld sees before its first substep are the current ones.
         R = d.ximat[1:]
         t = R[:, [0, 3]]
         self._prev[:] = t / np.linalg.norm(t, axis=1, keepdims=True)
@@ -445,10 +445,10 @@ class MujocoWorld(ClosesOnExit):
             self._links, self._par, self._qadr, xipos, ximat, cvel, com, qpos, self.data.qvel,
             ctrl, xfrc, self._prev, self._stats, self._start, self._delta, s, srate,
         )  # fmt: skip
-        if self.engine == "loop":
+        if self.substep_loop == "loop":
             _loop(_mj_step1, _mj_step2, self._maddr, self._daddr, nsub, *args)
         else:
-            kernel = _substep if self.engine == "hybrid" else _substep_py
+            kernel = _substep if self.substep_loop == "hybrid" else _substep_py
             m, d, step1, step2 = self.model, self.data, mujoco.mj_step1, mujoco.mj_step2
             for k in range(nsub):
                 step1(m, d)

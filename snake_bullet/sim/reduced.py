@@ -13,7 +13,7 @@ derivation, the two integrators and the assumptions are in docs/physics.md#the-r
 The whole substep loop of a ``reset``/``step``/``hold`` is one numba ``@njit`` call;
 :func:`simulate` runs a whole primitive (settle, step, coast) in one call.
 
-Two switches, both defaulting to what PyBullet's ``World`` does
+Two switches, both defaulting to what PyBullet's ``BulletWorld`` does
 (docs/physics.md#the-reduced-engine):
 
 - ``integrator="bullet"``: Bullet's own discretisation, the velocities advanced by
@@ -23,7 +23,7 @@ Two switches, both defaulting to what PyBullet's ``World`` does
   converge to the same motion, they differ by O(dt).  ``"naive"`` (solve in the start
   configuration without that term) is not momentum-conserving and is kept only as the
   negative result it is.
-- ``lagged_frames=True``: ``World``'s friction reads the link frames of links 1..N with
+- ``lagged_frames=True``: ``BulletWorld``'s friction reads the link frames of links 1..N with
   ``computeForwardKinematics=0``, i.e. one substep old, so each of those forces is
   turned by the heading the link had one substep earlier.  O(dt); ``False`` applies
   every force in the current frame.
@@ -46,8 +46,8 @@ from numba import njit
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import Pose, relative
 from snake_bullet.robot.unit import UnitSpec
-from snake_bullet.sim.body import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.inertia import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset, world_inputs
 from snake_bullet.sim.trajectory import cosine_profile
 
@@ -55,10 +55,10 @@ from snake_bullet.sim.trajectory import cosine_profile
 Value = tuple[float, float, float, float, float, float]
 
 
-INTEGRATORS = {"naive": 0, "momentum": 1, "bullet": 2}
+REDUCED_INTEGRATORS = {"naive": 0, "momentum": 1, "bullet": 2}
 
 # state: x0, y0, yaw, vx0, vy0, omega | theta[N] | thetadot[N] | cos, sin of the link
-# headings one substep ago [N+1] each (the frames World's friction reads)
+# headings one substep ago [N+1] each (the frames BulletWorld's friction reads)
 _S = 6
 
 
@@ -198,7 +198,7 @@ def _advance(
                 fn = cap_l[i]
             elif fn < -cap_l[i]:
                 fn = -cap_l[i]
-            if lag and i > 0:  # World turns it by the frame one substep old
+            if lag and i > 0:  # BulletWorld turns it by the frame one substep old
                 gx = ft * pc[i] - fn * ps[i]
                 gy = ft * ps[i] + fn * pc[i]
             else:
@@ -337,7 +337,7 @@ def _primitive(
 
 
 def _wrap(yaw: float) -> float:
-    return math.atan2(math.sin(yaw), math.cos(yaw))  # (-π, π], as World's _yaw_of
+    return math.atan2(math.sin(yaw), math.cos(yaw))  # (-π, π], as BulletWorld's _yaw_of
 
 
 def _check_physics(physics: PhysicsConfig) -> None:
@@ -346,7 +346,7 @@ def _check_physics(physics: PhysicsConfig) -> None:
             expected(
                 "friction",
                 "'coulomb' in the reduced engine (native contact friction needs PyBullet's "
-                "contact solver: use World)",
+                "contact solver: use BulletWorld)",
                 physics.friction,
             )
         )
@@ -355,7 +355,7 @@ def _check_physics(physics: PhysicsConfig) -> None:
             expected(
                 "servo gains (position_gain, velocity_gain)",
                 "(1, 1) in the reduced engine (only then does the servo follow the "
-                "reference exactly: use World)",
+                "reference exactly: use BulletWorld)",
                 (physics.position_gain, physics.velocity_gain),
             )
         )
@@ -375,8 +375,10 @@ class _Params:
         inertia: str = "bullet",
     ) -> None:
         _check_physics(physics)
-        if integrator not in INTEGRATORS:
-            raise ConfigError(expected("integrator", f"one of {sorted(INTEGRATORS)}", integrator))
+        if integrator not in REDUCED_INTEGRATORS:
+            raise ConfigError(
+                expected("integrator", f"one of {sorted(REDUCED_INTEGRATORS)}", integrator)
+            )
         if (
             isinstance(damping, bool)
             or not isinstance(damping, int | float)
@@ -408,13 +410,14 @@ class _Params:
             k,
             k,
             float(spec.joint_limit_rad),
-            INTEGRATORS[integrator],
+            REDUCED_INTEGRATORS[integrator],
             bool(lagged_frames),
         )
 
 
 class ReducedWorld(ClosesOnExit):
-    """The :class:`snake_bullet.sim.world.World` interface on the reduced planar model."""
+    """The :class:`~snake_bullet.sim.bullet_world.BulletWorld` interface on the reduced
+    planar model."""
 
     _kind = "ReducedWorld"
 

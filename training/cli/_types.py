@@ -49,10 +49,10 @@ def trial_count(text: str) -> int:
 
 
 def shard_size(text: str) -> int:
-    """``--shard-size``: 1 .. ``snake_bullet.cache.cost.MAX_PAIRS`` (no fill has more)."""
-    from snake_bullet.cache.cost import MAX_PAIRS
+    """``--shard-size``: 1 .. ``snake_bullet.cache.cost.MAX_FILL_PAIRS`` (no fill has more)."""
+    from snake_bullet.cache.cost import MAX_FILL_PAIRS
 
-    return _at_most(text, MAX_PAIRS, "pairs a fill may have")
+    return _at_most(text, MAX_FILL_PAIRS, "pairs a fill may have")
 
 
 def seed_count(text: str) -> int:
@@ -166,24 +166,31 @@ def int_range(text: str) -> list[int]:
 
 
 def add_engine_argument(parser: argparse.ArgumentParser, default: str | None = None) -> None:
-    """``--engine``: which physics engine simulates (the config's, else PyBullet)."""
-    from snake_bullet.sim.config import ENGINES
+    """``--engine``: which physics engine simulates (the config's, else PyBullet); the
+    choices and the help come from the engine records."""
+    from snake_bullet.sim.engines import engine_help, engine_names
+
+    parser.add_argument("--engine", choices=engine_names(), default=default, help=engine_help())
+
+
+def add_backend_argument(parser: argparse.ArgumentParser) -> None:
+    """``--backend``: the primitive memo or continuous physics (``full`` is an alias)."""
+    from snake_bullet.backends import BACKEND_ALIASES, BACKENDS
 
     parser.add_argument(
-        "--engine",
-        choices=ENGINES,
-        default=default,
-        help="physics engine: pybullet (default), mujoco (the mujoco extra) or reduced "
-        "(the exact planar model; docs/physics.md#engines)",
+        "--backend",
+        choices=(*BACKENDS, *BACKEND_ALIASES),
+        help="cached: exact motion primitives (the default with coulomb friction); "
+        "continuous: every step simulated on the chosen engine (the default with native "
+        "friction; 'full' is an alias)",
     )
 
 
-def with_engine(config: Any, engine: str | None) -> Any:
-    """``config`` simulated by ``engine`` (unchanged when ``None``), after checking that
-    the engine's library is installed: one line naming the extra, before any work."""
+def engine_installed(config: Any) -> Any:
+    """``config``, after checking that its engine's library is installed: one line naming
+    the extra, before any work.  ``--engine`` is one of the config's overrides, so the
+    body is validated once, on the engine that will simulate it."""
     from snake_bullet.sim.engines import require_engine
 
-    if engine is not None and engine != config.physics.engine:
-        config = config.replace(**{"physics.engine": engine})
     require_engine(config.physics.engine)
     return config

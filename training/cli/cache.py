@@ -9,9 +9,9 @@ from typing import Any
 from training.cli._types import (
     add_engine_argument,
     directory,
+    engine_installed,
     shard_size,
     unit_count,
-    with_engine,
     worker_count,
     writable_directory,
 )
@@ -53,7 +53,8 @@ def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
     from snake_bullet.cache.memo import PrimitiveCache
     from training.learner.config import load_config
 
-    config = with_engine(load_config(args.config, **{"robot.units": args.units}), args.engine)
+    overrides = {"robot.units": args.units, "physics.engine": args.engine}
+    config = engine_installed(load_config(args.config, **overrides))
     task = config.task
     check_feasible(
         task.shape(config.robot.units),
@@ -63,7 +64,7 @@ def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
         "cache fill",
         physics=config.physics,
     )
-    cache = PrimitiveCache(config.robot.spec, config.robot.units, config.physics, args.cache_dir)
+    cache = PrimitiveCache(config.body, args.cache_dir)
     return config, cache
 
 
@@ -72,7 +73,7 @@ def _fill(args: argparse.Namespace) -> int:
 
     from snake_bullet.cache import fill
     from snake_bullet.propagation import reachable_pairs
-    from training.learner.task import make_graph
+    from training.learner.assembly import make_graph
 
     if args.executor == "ray":
         from snake_bullet.cache.fill_ray import check_ray_address, import_ray
@@ -109,7 +110,7 @@ def _fill(args: argparse.Namespace) -> int:
 def _info(args: argparse.Namespace) -> int:
     from snake_bullet.cache.fill import reachable_pairs
     from snake_bullet.cache.primitive import canonical_pairs
-    from training.learner.task import make_graph
+    from training.learner.assembly import make_graph
 
     config, cache = _setup(args, 1)
     pairs = reachable_pairs(make_graph(config))

@@ -8,11 +8,12 @@ import math
 import sys
 from typing import Any
 
-from snake_bullet.backends import BACKENDS, choose_backend
+from snake_bullet.backends import choose_backend
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import rollout, summarize
 from snake_bullet.sim.config import FRICTION_MODELS, PhysicsConfig
 from training.cli._types import (
+    add_backend_argument,
     add_engine_argument,
     finite_float,
     positive_float,
@@ -47,12 +48,7 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_engine_argument(parser, default=PhysicsConfig.engine)
-    parser.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        help="cached: exact motion primitives (default with coulomb friction); "
-        "full: continuous PyBullet (default with native)",
-    )
+    add_backend_argument(parser)
     parser.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
     parser.add_argument(
         "--gif",

@@ -10,10 +10,10 @@ from typing import Any
 
 from training.cli._types import (
     add_engine_argument,
+    engine_installed,
     int_range,
     seed_count,
     trial_count,
-    with_engine,
     worker_count,
     writable_directory,
 )
@@ -137,7 +137,7 @@ def _run(args: argparse.Namespace) -> int:
         print(
             "snake-bullet sweep: note: --address is only used with --executor ray", file=sys.stderr
         )
-    config = with_engine(load_config(args.config), args.engine)
+    config = engine_installed(load_config(args.config, **{"physics.engine": args.engine}))
     trials = args.trials if args.trials is not None else config.learning.trials
     pasts = PAST_GRIDS[args.past] if isinstance(args.past, str) else args.past
     if args.min_trials is not None and args.budget != "plateau":

@@ -6,13 +6,13 @@ import argparse
 import sys
 from typing import Any
 
-from snake_bullet.backends import BACKENDS
 from training.cli._types import (
+    add_backend_argument,
     add_engine_argument,
+    engine_installed,
     nonnegative_int,
     trial_count,
     unit_count,
-    with_engine,
     worker_count,
     writable_directory,
 )
@@ -22,7 +22,7 @@ def add_common_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="TOML config (default: the paper's values)")
     p.add_argument("--units", type=unit_count, help="number of units N")
     p.add_argument("--past", type=nonnegative_int, help="action memory p")
-    p.add_argument("--backend", choices=BACKENDS, help="simulation backend")
+    add_backend_argument(p)
     p.add_argument("--friction", choices=("coulomb", "native"), help="friction model")
     add_engine_argument(p)
     p.add_argument(
@@ -47,7 +47,7 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> Any:
             **extra,
         },
     )
-    config = with_engine(config, None)
+    config = engine_installed(config)
     backend, note = choose_backend(args.backend, config.physics.friction, config.backend)
     if note is not None:
         print(note, file=sys.stderr)
@@ -64,6 +64,15 @@ def add_parser(sub: Any) -> None:
         "directory with history, Q-table, figures and checkpoints.",
     )
     add_common_config(p)
+    from training.learners.base import DEFAULT_LEARNER, LEARNERS
+
+    p.add_argument(
+        "--learner",
+        choices=tuple(LEARNERS),
+        default=DEFAULT_LEARNER,
+        help="; ".join(f"{r.name}: {r.summary}" for r in LEARNERS.values())
+        + f" (default {DEFAULT_LEARNER})",
+    )
     p.add_argument("--trials", type=trial_count, help="number of trials")
     p.add_argument("--seed", type=nonnegative_int, help="RNG seed")
     p.add_argument(
@@ -118,7 +127,26 @@ def _run(args: argparse.Namespace) -> int:
         out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
     del load_config
     # Only now: the learner pulls in numba (~0.2 CPU-s), which a refused config never needs.
-    from training.run import Interrupted, check_train_feasible, train
+    from training.run import Interrupted, check_train_feasible, train, train_learner
+
+    if args.learner != "paper":
+        from snake_bullet.errors import ConfigError
+        from training.learners.base import learner_record
+
+        learner_record(args.learner).require()
+        if args.resume:
+            raise ConfigError(
+                f"--resume continues the paper learner's checkpoints; --learner "
+                f"{args.learner} runs are written whole (run it again with a new --out)"
+            )
+        result = train_learner(config, args.learner, out, cache_dir=args.cache_dir)
+        greedy = result["greedy"]
+        print(
+            f"{args.learner}: {result['trials']} trials in {result['wall_s']:.1f} s; greedy "
+            f"policy: {greedy['outcome']} in {greedy['steps']} steps"
+        )
+        print(f"run directory: {out} (summary.json, history.csv)")
+        return 0
 
     note = check_train_feasible(config, args.jobs, args.prefill)
     if note is not None:

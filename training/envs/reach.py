@@ -1,7 +1,8 @@
 """``SnakeBullet/Reach-v0``: the paper's goal-reaching task (§6) as a Gymnasium env.
 
-The env is a thin shell around :class:`training.learner.task.ReachTask`, the same
-stepper the trainer's greedy rollout uses, so rewards, penalties and the
+The env is a thin shell around :class:`training.learner.assembly.Episode` on the
+paper's :class:`training.learner.task.ReachTask`, the same stepper the trainer's greedy
+rollout uses, so rewards, penalties and the
 propagation of motion are those of the learner, bit for bit.
 """
 
@@ -21,9 +22,10 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.render.cameras import CAMERAS
 from snake_bullet.render.viewer import require_display, step_period
+from training.learner.assembly import assemble, make_graph
 from training.learner.config import TrainConfig
-from training.learner.encoding import StateEncoder, bin_index
-from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
+from training.learner.encoding import bin_index
+from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT
 
 OBS_MODES = ("paper", "continuous")
 #: ``full``: every step's ``info`` has the state, distance, direction, pose, angles and
@@ -52,7 +54,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     With ``backend="cached"`` a step is an exact rigid displacement looked up in
     (or simulated once into) the primitive memo, which needs the default
-    ``coulomb`` friction; ``backend="full"`` runs the simulation continuously.
+    ``coulomb`` friction; ``backend="continuous"`` runs the simulation continuously.
 
     ## Action Space
     ``Discrete(2)``: ``0`` turns the head joint by −5°, ``1`` by +5°
@@ -109,8 +111,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     | ``units`` | 9 | number of units N |
     | ``past`` | 8 | head actions p in the observation |
     | ``goal`` | (−3, 3) | goal centre (m) |
-    | ``friction`` | "coulomb" | ``"coulomb"`` or PyBullet's ``"native"`` (full backend only) |
-    | ``backend`` | "cached" | ``"cached"`` primitive memo or ``"full"`` PyBullet |
+    | ``friction`` | "coulomb" | ``"coulomb"``, or PyBullet's ``"native"`` (continuous only) |
+    | ``backend`` | "cached" | ``"cached"`` memo, or ``"continuous"`` (alias ``"full"``) physics |
     | ``max_episode_steps`` | ``None`` | the env's own step cap (<= 100,000), or TimeLimit's |
     | ``obs_mode`` | "paper" | ``"paper"`` or ``"continuous"`` |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (TinyRenderer, no GUI) or ``"human"`` (GUI) |
@@ -203,7 +205,6 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         cfg = self.config
         self.spec_unit = cfg.robot.spec
         self.graph = make_graph(cfg)
-        self.encoder = StateEncoder(cfg.encoding, len(cfg.task.actions_deg))
         self._cache_dir = cache_dir
         self._open_task()
         self._renderer: Any = None
@@ -225,15 +226,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     def _open_task(self) -> None:
         """The task and its backend (again after :meth:`close`, which released them)."""
-        cfg = self.config
-        backend_impl = backend_for(cfg, self.graph, self._cache_dir)
+        parts = assemble(self.config.fixed_task(), graph=self.graph, cache_dir=self._cache_dir)
+        self.encoder = parts.encoder
         try:
             # The task never times out by itself: truncation is the wrapper's, or ours.
-            self.task = ReachTask(
-                cfg.fixed_task(), backend_impl, self.graph, self.encoder, max_steps=_NO_CAP
-            )
+            self.task = parts.episode(max_steps=_NO_CAP)
         except BaseException:
-            backend_impl.close()
+            parts.close()
             raise
 
     # -- observations -------------------------------------------------------------------
@@ -390,7 +389,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
 
         scene = self._scene()
         measured = self.task.backend.measured_body()
-        if measured is not None:  # the full backend: draw the live, measured body
+        if measured is not None:  # the continuous backend: draw the live, measured body
             pose, angles = measured
         else:
             pose, angles = self.task.pose, list(self.task.angles)

@@ -25,12 +25,13 @@ from typing import Any
 
 import tomli_w
 
-from snake_bullet.backends import BACKENDS
+from snake_bullet.backends import canonical_backend
 from snake_bullet.configio import from_mapping, load_toml, to_mapping, with_overrides
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
+from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
@@ -104,8 +105,10 @@ class RobotConfig:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """The goal-reaching task of the paper's §6."""
+    """The task: the paper's goal reaching (§6) by default."""
 
+    #: Which task of :data:`training.learner.task.TASKS` (``train --task``).
+    name: str = "reach"
     #: Head start pose (x, y, heading in degrees); 180° points the head to −x.
     start: tuple[float, float, float] = (0.0, 0.0, 180.0)
     #: Initial joint angles (degrees, on the action grid); empty = straight.
@@ -318,18 +321,29 @@ class TrainConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     encoding: EncodingConfig = field(default_factory=EncodingConfig)
     learning: LearningConfig = field(default_factory=LearningConfig)
-    #: ``cached`` (exact primitive memo, the default where valid) or ``full`` PyBullet.
+    #: ``cached`` (exact primitive memo, the default where valid) or ``continuous``
+    #: physics on the engine (``full`` is its older alias, stored as ``continuous``).
     backend: str = "cached"
 
     def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise ConfigError(expected("backend", f"one of {BACKENDS}", self.backend))
+        from training.learner.task import TASKS  # the task table imports this module
+
+        if self.task.name not in TASKS:
+            raise ConfigError(expected("task.name", f"one of {', '.join(TASKS)}", self.task.name))
+        object.__setattr__(self, "backend", canonical_backend(self.backend))
+        # The one Body of this config: validated here, once (the engine's own limits too).
+        object.__setattr__(self, "_body", Body(self.robot.spec, self.robot.units, self.physics))
         self.task.shape(self.robot.units)  # validates the initial shape length
         self._check_joint_limit()
         self._check_state_index()
         if self.task.goal_scaling == "body":
             object.__setattr__(self, "task", _scaled_task(self.task, self.robot.units))
         self._check_goal()
+
+    @property
+    def body(self) -> Body:
+        """The simulated body: the unit read once, N and the physics, validated once."""
+        return self._body  # type: ignore[attr-defined]
 
     def _check_joint_limit(self) -> None:
         """The task may not command a joint past what the robot's joint can do."""

@@ -6,8 +6,8 @@ cap is a truncation, so the last update of a capped trial bootstraps normally.
 
 Two loops, one learner.  On a *pure* backend (the primitive memo) trials run
 in the compiled kernel of :mod:`training.learner.kernel`; on continuous physics they
-run the readable :class:`training.learner.task.ReachTask` loop.  Both compute the same
-floats in the same order, so a seed gives one history whichever runs it
+run the readable :class:`training.learner.assembly.Episode` loop of the config's task.
+Both compute the same floats in the same order, so a seed gives one history whichever runs it
 (``tests/test_kernel.py``).  All randomness comes from one
 ``numpy.random.Generator``; uniforms are drawn in blocks and the block is part
 of the checkpoint, so a resumed run is identical.
@@ -22,21 +22,13 @@ import numpy as np
 
 from snake_bullet.backends import Backend
 from snake_bullet.errors import CorruptFileError, expected
+from training.learner.assembly import Episode, assemble
 from training.learner.config import TrainConfig
-from training.learner.encoding import StateEncoder, goal_observation
 from training.learner.kernel import BLOCK, SLICE, CompiledLoop
 from training.learner.metrics import History
 from training.learner.policy import select_action
 from training.learner.qtable import QTable
-from training.learner.task import (
-    PENALTY_DIRECTION,
-    PENALTY_JOINT,
-    SUCCESS,
-    TIMEOUT,
-    ReachTask,
-    backend_for,
-    make_graph,
-)
+from training.learner.task import COMPILED_TASKS, OUTCOMES, TERMINAL, TIMEOUT
 
 
 class Trainer:
@@ -53,8 +45,16 @@ class Trainer:
     ) -> None:
         """``jobs`` worker processes simulate missing primitives on demand (cached backend)."""
         self.config = config
-        self.graph = make_graph(config)
-        self.encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
+        self.parts = assemble(
+            config,
+            backend=backend,
+            cache_dir=cache_dir,
+            notify=notify,
+            jobs=jobs,
+            progress=progress,
+        )
+        self.graph, self.encoder = self.parts.graph, self.parts.encoder
+        self.backend, self.task = self.parts.backend, self.parts.task
         self.qtable = QTable(
             self.encoder.n_states, len(config.task.actions_deg), config.learning.qtable_budget_mb
         )
@@ -65,18 +65,11 @@ class Trainer:
         #: this rather than the 512 KiB block, and draws the block again on load).
         self._block_state: dict[str, Any] | None = None
         self._loop: CompiledLoop | None = None
-        self._task: ReachTask | None = None
+        self._episode: Episode | None = None
         self.history = History()
         #: Set (e.g. by a SIGINT handler) to stop at the next trial boundary.
         self.stop_requested = False
         self.spec = config.robot.spec
-        self.backend = (
-            backend
-            if backend is not None
-            else backend_for(
-                config, self.graph, cache_dir, notify=notify, jobs=jobs, progress=progress
-            )
-        )
 
     def close(self) -> None:
         self.backend.close()
@@ -112,10 +105,12 @@ class Trainer:
     def run_trials(self, count: int) -> None:
         """Run ``count`` trials (fewer if ``stop_requested`` is set meanwhile).
 
-        A pure backend (the primitive memo) runs compiled; any other (continuous
-        physics) runs the readable :class:`ReachTask` loop.  Both give the same floats.
+        A pure backend (the primitive memo) runs compiled when the kernel carries the
+        task's rules (:data:`~training.learner.task.COMPILED_TASKS`); anything else
+        (continuous physics, another task) runs the readable :class:`Episode` loop.  Both
+        give the same floats.
         """
-        if self.backend.pure:
+        if self.backend.pure and self.task.name in COMPILED_TASKS:
             self._run_compiled(count)
         else:
             self._run_readable(count)
@@ -140,7 +135,7 @@ class Trainer:
         return self.rng.random(BLOCK)
 
     def _run_readable(self, count: int) -> None:
-        """:class:`ReachTask` + :func:`select_action` + eq. (1): the reference learner."""
+        """:class:`Episode` + :func:`select_action` + eq. (1): the reference learner."""
         learning = self.config.learning
         alpha, gamma, temperature = learning.alpha, learning.gamma, learning.temperature
         q, n_actions = self.qtable, len(self.config.task.actions_deg)
@@ -148,12 +143,11 @@ class Trainer:
         for _ in range(count):
             if self.stop_requested:
                 break
-            if self._task is None:  # the constructor resets: it begins the first trial
-                self._task = ReachTask(self.config, self.backend, self.graph, self.encoder)
-                task = self._task
+            if self._episode is None:  # the constructor resets: it begins the first trial
+                self._episode = task = self.parts.episode()
                 s = task.state()
             else:
-                task = self._task
+                task = self._episode
                 s = task.reset()
             ret = 0.0
             while True:
@@ -162,7 +156,7 @@ class Trainer:
                 a = select_action(q.row(s), temperature, float(draws[di]))
                 di += 1
                 result = task.step(a)
-                if result.outcome in (SUCCESS, PENALTY_DIRECTION, PENALTY_JOINT):
+                if result.outcome in TERMINAL:
                     target = result.reward  # terminal
                 else:  # continuing, or truncated by the step cap: bootstrap
                     s2 = task.state()
@@ -181,7 +175,7 @@ class Trainer:
     # -- evaluation ---------------------------------------------------------------
     def greedy_rollout(self, max_steps: int | None = None) -> dict[str, Any]:
         """Roll out argmax-Q from the start; returns the path, shapes and outcome."""
-        task = ReachTask(self.config, self.backend, self.graph, self.encoder)
+        task = self.parts.episode()
         limit = max_steps or self.config.task.max_steps
         poses, shapes, actions = [task.pose], [task.angles], []
         outcome = TIMEOUT
@@ -194,15 +188,13 @@ class Trainer:
             if result.outcome is not None:
                 outcome = result.outcome
                 break
-        from training.learner.task import OUTCOMES
-
         return {
             "outcome": OUTCOMES[outcome],
             "steps": len(actions),
             "poses": poses,
             "shapes": shapes,
             "actions": actions,
-            "final_distance": goal_observation(*task.pose, self.config.task.goal)[0],
+            "final_distance": task.observation()[0],
         }
 
     # -- checkpoint state ---------------------------------------------------------

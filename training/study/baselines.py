@@ -4,12 +4,14 @@ rows of the comparison table and its markdown and CSV forms.
 * ``proposed``: the paper's learner (head-only state, propagation of motion).
 * ``random``: head actions drawn uniformly, propagated as usual.
 * ``whole_body``: the "original" method of eqs. (8)–(9), in
-  :mod:`training.study.whole_body` (N ≤ 4).
-* ``designed_gait``: a hand-written serpenoid-like gait, in :mod:`training.study.gait`.
+  :mod:`training.learners.whole_body` (N ≤ 4).
+* ``designed_gait``: a hand-written serpenoid-like gait, in :mod:`training.learners.gait`.
 
-Every method steps the same task: :class:`training.learner.task.ReachTask`, or (the
-whole-body learner, which moves every joint) the task's own
-:func:`training.learner.task.judge` and :func:`training.learner.task.joint_blocked`.
+Each method is a learner of :data:`training.learners.base.LEARNERS` (its class, for the
+columns only it has: a Q-table, simulation time); every one steps the same task (an
+:class:`training.learner.assembly.Episode`, or, for the whole-body learner, which moves
+every joint, the task's own :func:`training.learner.task.judge` and
+:func:`training.learner.task.joint_blocked`).
 """
 
 from __future__ import annotations
@@ -23,14 +25,15 @@ from typing import Any
 import numpy as np
 
 from training.learner.config import TrainConfig
-from training.learner.encoding import StateEncoder
 from training.learner.metrics import History, history_metrics, outcome_counts, successes
 from training.learner.qtable import QTable
-from training.learner.task import OUTCOMES, SUCCESS, ReachTask, backend_for, make_graph
-from training.study.gait import GAIT_GRID, GaitParams, gait_rollout
+from training.learner.task import OUTCOMES, SUCCESS
+from training.learners.gait import GAIT_GRID, GaitLearner, GaitParams, gait_rollout
+from training.learners.paper import PaperLearner
+from training.learners.random_policy import RandomLearner
+from training.learners.whole_body import MAX_WHOLE_BODY_UNITS, WholeBodyLearner
 from training.study.spaces import space_sizes
 from training.study.sweep import prefill
-from training.study.whole_body import MAX_WHOLE_BODY_UNITS, WholeBodyLearner
 
 METHODS = ("proposed", "random", "whole_body", "designed_gait")
 COLUMNS = (
@@ -107,16 +110,14 @@ def _goal_columns(config: TrainConfig, outcome: str, steps: int) -> dict[str, An
 # -- proposed ---------------------------------------------------------------------
 def run_proposed(config: TrainConfig, cache_dir: str | None = None) -> dict[str, Any]:
     """The paper's learner for ``config.learning.trials`` trials."""
-    from training.learner.trainer import Trainer
-
     start = time.perf_counter()
-    with Trainer(config, cache_dir=cache_dir) as trainer:
-        trainer.learn()
-        greedy = trainer.greedy_rollout()
-        log = trainer.history
-        table = trainer.qtable
+    with PaperLearner(config, cache_dir) as learner:
+        learner.fit()
+        greedy = learner.greedy_rollout()
+        log = learner.history
+        table = learner.qtable
         visited = table.visited_states()
-        misses = trainer.backend.primitives_simulated
+        misses = learner.primitives_simulated
     return _row(
         "proposed",
         config,
@@ -131,27 +132,9 @@ def run_proposed(config: TrainConfig, cache_dir: str | None = None) -> dict[str,
 def run_random(config: TrainConfig, cache_dir: str | None = None) -> dict[str, Any]:
     """Uniform random head actions with propagation, ``config.learning.trials`` trials."""
     start = time.perf_counter()
-    graph = make_graph(config)
-    encoder = StateEncoder(config.encoding, len(config.task.actions_deg))
-    backend = backend_for(config, graph, cache_dir, name="cached")
-    rng = np.random.default_rng(config.learning.seed)
-    log = History()
-    try:
-        task = ReachTask(config, backend, graph, encoder)
-        n_actions = len(config.task.actions_deg)
-        for _ in range(config.learning.trials):
-            task.reset()
-            actions = rng.integers(n_actions, size=config.task.max_steps).tolist()
-            ret = 0.0
-            for action in actions:
-                result = task.step(action)
-                ret += result.reward
-                if result.outcome is not None:
-                    log.add(result.outcome, task.steps, ret)
-                    break
-        misses = backend.primitives_simulated
-    finally:
-        backend.close()
+    with RandomLearner(config.replace(backend="cached"), cache_dir) as learner:
+        log = learner.fit().history
+        misses = learner.primitives_simulated
     win_steps = np.asarray(log.steps)[successes(log.outcome)]
     steps = float(win_steps.mean()) if win_steps.size else None
     return _row(
@@ -174,16 +157,12 @@ def run_designed_gait(
     """The default gait's row, and one line per grid point (amplitude × steering gain)."""
     params = params or GaitParams()
     start = time.perf_counter()
-    graph = make_graph(config)
-    backend = backend_for(config, graph, cache_dir, name="cached")
-    try:
-        main = gait_rollout(config, params, backend, graph)
+    with GaitLearner(config.replace(backend="cached"), cache_dir, params) as learner:
+        main = learner.greedy_rollout()
         grid_rows = [
-            {**vars(p), **gait_rollout(config, p, backend, graph)} for p in grid if p != params
+            {**vars(p), **gait_rollout(config, p, learner.parts)} for p in grid if p != params
         ]
-        misses = backend.primitives_simulated
-    finally:
-        backend.close()
+        misses = learner.parts.backend.primitives_simulated
     wins = [r for r in grid_rows if r["outcome"] == OUTCOMES[SUCCESS]]
     best = min(wins, key=lambda r: r["steps"]) if wins else None
     note = (
@@ -214,12 +193,11 @@ def run_whole_body(config: TrainConfig, cache_dir: str | None = None) -> dict[st
     """The whole-body learner for ``config.learning.trials`` trials (N <= 4)."""
     start = time.perf_counter()
     with WholeBodyLearner(config, cache_dir) as learner:
-        learner.run_trials(config.learning.trials)
+        log = learner.fit().history
         greedy = learner.greedy_rollout()
         table = learner.qtable
         visited = table.visited_states()
-        misses, sim_s = learner.cache.misses, learner.sim_s
-        log = learner.log
+        misses, sim_s = learner.primitives_simulated, learner.sim_s
     possible = (2 * config.task.joint_limit_deg // abs(config.task.actions_deg[0]) + 1) ** (
         config.robot.units
     ) * len(learner.deltas)

@@ -155,9 +155,9 @@ def enumerate_histories(
 
 #: Refuse checks estimated above this many (state, history) pairs: about 100 bytes
 #: each at the peak, so ~2 GB, and about a minute on one core.
-MAX_PAIRS = 20_000_000
+MAX_ENUMERATED_PAIRS = 20_000_000
 #: Most steps of memory, ``max(P, N - 1)``, the size estimate is asked about: a straight
-#: start then has about 2^64 pairs, far over :data:`MAX_PAIRS`, and the estimate (a
+#: start then has about 2^64 pairs, far over :data:`MAX_ENUMERATED_PAIRS`, and the estimate (a
 #: product per lag for every trial length) still takes milliseconds; ``--past 10**9``
 #: used to allocate its lag masks for minutes.
 MAX_MEMORY = 64
@@ -224,19 +224,20 @@ def check_memory(units: int, past: int) -> None:
         raise ConfigError(
             f"markov check N={units} P={past}: expected max(P, N - 1) <= {MAX_MEMORY} (a "
             f"straight start has about 2^{MAX_MEMORY} (state, history) pairs there, far more "
-            f"than the {MAX_PAIRS:,} it can hold), got {max(past, units - 1):,}"
+            f"than the {MAX_ENUMERATED_PAIRS:,} it can hold), got {max(past, units - 1):,}"
         )
 
 
 def check_size(units: int, past: int, starts: Sequence[Sequence[int]], initial: str) -> float:
-    """Refuse, before any enumeration, a check estimated above :data:`MAX_PAIRS` pairs."""
+    """Refuse, before any enumeration, a check estimated above
+    :data:`MAX_ENUMERATED_PAIRS` pairs."""
     check_memory(units, past)
     size = estimated_pairs(units, past, starts, cap=1e300)
-    if size > MAX_PAIRS:
+    if size > MAX_ENUMERATED_PAIRS:
         raise ConfigError(
             f"markov check N={units} P={past} ({initial} start) would enumerate about "
-            f"{size:.2g} (state, history) pairs, more than the {MAX_PAIRS:,} it can hold "
-            "in memory; reduce N or P (a straight start needs about 2^max(P, N-1))"
+            f"{size:.2g} (state, history) pairs, more than the {MAX_ENUMERATED_PAIRS:,} it can "
+            "hold in memory; reduce N or P (a straight start needs about 2^max(P, N-1))"
         )
     return size
 
@@ -369,8 +370,10 @@ def markov_details(
     check_memory(units, past)
     samples = _check_int("samples", samples, 1)
     angle_bin(0, angle_bin_deg, LIMIT_DEG)  # validates the width
-    if samples > MAX_PAIRS:  # each start is a pair: refuse before drawing them
-        raise ConfigError(expected("samples", f"at most {MAX_PAIRS:,} random starts", samples))
+    if samples > MAX_ENUMERATED_PAIRS:  # each start is a pair: refuse before drawing them
+        raise ConfigError(
+            expected("samples", f"at most {MAX_ENUMERATED_PAIRS:,} random starts", samples)
+        )
     starts = _starts(units, initial, rng, samples, LIMIT_DEG)
     check_size(units, past, starts, initial)
     states, shapes, nodes = _count_numpy(starts, past, angle_bin_deg)

@@ -316,9 +316,7 @@ class Sweep:
         from snake_bullet.cache.memo import PrimitiveCache
 
         config = self.config.replace(**{"robot.units": units})
-        cache = PrimitiveCache(
-            config.robot.spec, units, config.physics, self.cache_dir, notify=lambda m: None
-        )
+        cache = PrimitiveCache(config.body, self.cache_dir, notify=lambda m: None)
         return cache.path.read_bytes() if cache.path.exists() else None
 
 
@@ -337,7 +335,7 @@ def prefill(
     from snake_bullet.cache import fill
     from snake_bullet.cache.memo import PrimitiveCache
     from snake_bullet.propagation import reachable_pair_count
-    from training.learner.task import PREFILL_MAX_PAIRS, make_graph, should_prefill
+    from training.learner.assembly import PREFILL_MAX_PAIRS, make_graph, should_prefill
 
     if config.backend != "cached":
         return {}
@@ -352,7 +350,7 @@ def prefill(
                 f" reachable pairs (prefill limit {PREFILL_MAX_PAIRS:,}); its cells fill on demand"
             )
             continue
-        cache = PrimitiveCache(config_n.robot.spec, n, config_n.physics, cache_dir)
+        cache = PrimitiveCache(config_n.body, cache_dir)
         try:
             simulated[n] = fill.prefill(
                 cache, make_graph(config_n), jobs, progress, desc=f"prefill N={n}"

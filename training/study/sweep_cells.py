@@ -145,9 +145,7 @@ def _ensure_primitives(config: TrainConfig, cache_dir: str | None, payload: byte
     from snake_bullet.cache.memo import PrimitiveCache
 
     cache = PrimitiveCache(
-        config.robot.spec,
-        config.robot.units,
-        config.physics,
+        config.body,
         cache_dir,
         notify=lambda m: None,
     )

@@ -31,9 +31,9 @@ from typing import Any, Protocol
 from snake_bullet.cache.cost import describe_seconds, estimated_seconds, faster_engine_hint
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import reachable_pair_count
+from training.learner.assembly import should_prefill
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
-from training.learner.task import should_prefill
 from training.study.budget import BudgetRule
 
 MAX_CELLS = 100_000

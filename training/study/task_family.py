@@ -19,8 +19,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from training.learner.assembly import assemble
 from training.learner.config import TrainConfig, body_scale, load_config
-from training.learner.task import backend_for, make_graph
 from training.study.gait import pattern_speed
 
 #: Centred triangle waves: +k, -2k, +k steps of 5°: amplitude 5k°, period 4k steps.
@@ -30,15 +30,11 @@ TRIANGLES = tuple(tuple([1] * k + [0] * (2 * k) + [1] * k) for k in range(1, 6))
 def gait_speeds(
     config: TrainConfig, patterns: Sequence[Sequence[int]] = TRIANGLES, steps: int = 80
 ) -> list[dict[str, Any]]:
-    """:func:`training.study.gait.pattern_speed` of each pattern on the full backend."""
-    graph = make_graph(config)
+    """:func:`training.study.gait.pattern_speed` of each pattern on the continuous backend."""
     rows = []
     for pattern in patterns:
-        backend = backend_for(config, graph, name="full")
-        try:
-            result = pattern_speed(graph, backend, pattern, steps)
-        finally:
-            backend.close()
+        with assemble(config, backend_name="continuous") as parts:
+            result = pattern_speed(parts.graph, parts.backend, pattern, steps)
         if result is not None:
             rows.append(result)
     return rows

@@ -22,11 +22,12 @@ import numpy as np
 from snake_bullet.backends import Backend
 from snake_bullet.errors import ConfigError, RunDirError, expected
 from snake_bullet.propagation import ShapeGraph
+from training.learner.assembly import assemble
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
 from training.learner.policy import boltzmann_choice
 from training.learner.qtable import QTable
-from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
+from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT
 
 
 def target_config(source: TrainConfig, units: int) -> TrainConfig:
@@ -72,15 +73,17 @@ def rollouts(
     ``backend`` and its ``graph`` may be passed in (kept open); ``on_state(state,
     node)`` sees every observation the policy acts on, with the graph node behind it.
     """
-    encoder = check_applies(qtable, config)
+    check_applies(qtable, config)
     owned = backend is None or graph is None
-    if backend is None or graph is None:
-        graph = make_graph(config)
-        backend = backend_for(config, graph, cache_dir)
+    parts = (
+        assemble(config, cache_dir=cache_dir)
+        if backend is None or graph is None
+        else assemble(config, backend=backend, graph=graph)
+    )
     outcomes: list[int] = []
     steps: list[int] = []
     try:
-        task = ReachTask(config, backend, graph, encoder)
+        task = parts.episode()
         for _ in range(episodes):
             state = task.reset()
             outcome = TIMEOUT
@@ -95,10 +98,10 @@ def rollouts(
             outcomes.append(outcome)
             steps.append(task.steps)
         if owned:
-            backend.save()
+            parts.backend.save()
     finally:
         if owned:
-            backend.close()
+            parts.close()
     wins = [s for o, s in zip(outcomes, steps, strict=True) if o == SUCCESS]
     counts = np.bincount(np.asarray(outcomes, dtype=np.int64), minlength=len(OUTCOMES))
     return {

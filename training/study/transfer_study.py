@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from snake_bullet.sim.config import ENGINES
+from snake_bullet.sim.engines import engine_names
 from snake_bullet.storage import atomic_write_text
 from training.learner.config import TrainConfig, load_config
 from training.study.axes import ENCODINGS, apply_axes
@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=_positive, default=None)
     parser.add_argument(
         "--engine",
-        choices=ENGINES,
+        choices=engine_names(),
         default=DEFAULT_ENGINE,
         help="physics engine of every run (reduced for long bodies; docs/physics.md#engines)",
     )

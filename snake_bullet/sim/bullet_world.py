@@ -1,4 +1,4 @@
-"""``World``: one PyBullet DIRECT client holding a ground plane and one snake.
+"""``BulletWorld``: one PyBullet DIRECT client holding a ground plane and one snake.
 
 The world knows physics only: reset, one control step towards joint targets,
 and pose queries.  It owns its ``BulletClient`` and closes it deterministically
@@ -32,7 +32,7 @@ def _yaw_of(quaternion: Sequence[float]) -> float:
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-class World(ClientOwner):
+class BulletWorld(ClientOwner):
     """A flat ground and one N-unit snake, advanced one control step at a time."""
 
     def __init__(
@@ -99,7 +99,7 @@ class World(ClientOwner):
         self._step = client.stepSimulation
         self._motor = client.setJointMotorControlArray
 
-    _kind = "World"
+    _kind = "BulletWorld"
     #: Visual shapes never touch the dynamics (primitives are bit-identical with and
     #: without them: tests/test_world.py) and are ~40% of a reload at N = 15, paid once
     #: per primitive; render.py loads its own body to draw.
@@ -143,7 +143,7 @@ class World(ClientOwner):
     def hold(self, duration: float) -> None:
         """Keep the joints at their current targets for ``duration`` seconds (a coast)."""
         if self._client is None:
-            raise ConfigError("this World is closed")
+            raise ConfigError("this BulletWorld is closed")
         self._hold(round(duration * self.physics.hz))
 
     def _hold(self, substeps: int) -> None:
@@ -156,7 +156,7 @@ class World(ClientOwner):
     def step(self, targets_deg: Sequence[float]) -> None:
         """One control step: move every joint smoothly to its target, then hold."""
         if self._client is None:  # the bound pybullet calls would raise pybullet.error
-            raise ConfigError("this World is closed")
+            raise ConfigError("this BulletWorld is closed")
         if len(targets_deg) != self.units:
             raise ConfigError(expected("targets", f"{self.units} joint angles", len(targets_deg)))
         start = self._targets

@@ -5,7 +5,9 @@ head-position regions; an action is one Δ ∈ ``task.actions_deg`` for *every*
 joint (``A^N`` actions), with no propagation.  Any ``(shape, target)`` pair can
 occur, so primitives come straight from
 :meth:`snake_bullet.cache.memo.PrimitiveCache.get`, simulated on a miss, in a
-cache of their own (``<cache>/whole-body``).  Limited to N ≤ 4.  A move is judged
+cache of their own (``<cache>/whole-body``).  Limited to N ≤ 4.  Its moves are not
+propagation-graph steps, so it steps its own body rather than an
+:class:`~training.learner.assembly.Episode`.  A move is judged
 by the task's own rules (:func:`training.learner.task.judge`).
 """
 
@@ -26,15 +28,18 @@ from training.learner.encoding import bin_index, goal_observation
 from training.learner.metrics import History
 from training.learner.policy import boltzmann_choice
 from training.learner.qtable import QTable
-from training.learner.task import OUTCOMES, TIMEOUT, joint_blocked, judge
+from training.learner.task import OUTCOMES, TIMEOUT, joint_blocked, judge, timed_out
 
 #: The whole-body learner's primitives grow as 11^N · 2^N: beyond 4 it cannot be filled.
 MAX_WHOLE_BODY_UNITS = 4
 WHOLE_BODY_CACHE = "whole-body"
+QTABLE_FILE = "qtable.npz"
 
 
 class WholeBodyLearner:
     """Eqs. (8)–(9): state = every joint's angle region + head position; A^N joint actions."""
+
+    name = "whole-body"
 
     def __init__(self, config: TrainConfig, cache_dir: str | None = None) -> None:
         from snake_bullet.cache.memo import PrimitiveCache
@@ -59,12 +64,14 @@ class WholeBodyLearner:
         self.n_states = enc.distance_regions * enc.direction_regions * enc.angle_regions**units
         self.qtable = QTable(self.n_states, len(self.deltas), config.learning.qtable_budget_mb)
         root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-        self.cache = PrimitiveCache(
-            config.robot.spec, units, config.physics, root / WHOLE_BODY_CACHE
-        )
+        self.cache = PrimitiveCache(config.body, root / WHOLE_BODY_CACHE)
         self.rng = np.random.Generator(np.random.PCG64(config.learning.seed))
-        self.log = History()
+        self.history = History()
         self.sim_s = 0.0
+
+    @property
+    def primitives_simulated(self) -> int:
+        return self.cache.misses
 
     def close(self) -> None:
         self.cache.save()
@@ -98,7 +105,9 @@ class WholeBodyLearner:
         if self.cache.misses != misses:
             self.sim_s += time.perf_counter() - t0
         pose = compose(pose, delta)
-        result = judge(task, pose, steps)
+        result = judge(task, pose)
+        if result.outcome is None and steps >= task.max_steps:
+            result = timed_out()
         return pose, target, result.reward, result.outcome
 
     def run_trials(self, count: int) -> None:
@@ -123,7 +132,26 @@ class WholeBodyLearner:
                     s2, target = s, r
                 q.values[i] += learning.alpha * (target - q.values[i])
                 s = s2
-            self.log.add(outcome, steps, ret)
+            self.history.add(outcome, steps, ret)
+
+    def fit(self, budget: int | None = None) -> WholeBodyLearner:
+        self.run_trials(self.config.learning.trials if budget is None else budget)
+        return self
+
+    def act(self, observation: int) -> int:
+        return self.qtable.greedy(observation)
+
+    def save(self, directory: Path) -> None:
+        self.qtable.save(Path(directory) / QTABLE_FILE)
+
+    @classmethod
+    def load(
+        cls, directory: Path, config: TrainConfig, cache_dir: str | None = None
+    ) -> WholeBodyLearner:
+        learner = cls(config, cache_dir=cache_dir)
+        budget = config.learning.qtable_budget_mb
+        learner.qtable = QTable.load(Path(directory) / QTABLE_FILE, budget)
+        return learner
 
     def greedy_rollout(self) -> dict[str, Any]:
         pose, shape = self.task.start_pose, self.task.shape(self.units)
