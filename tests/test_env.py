@@ -5,6 +5,7 @@ every primitive is simulated once into a per-module cache directory."""
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 import snake_bullet  # noqa: F401  (registers the envs)
 from snake_bullet.backends import make_backend
 from snake_bullet.envs import ENVS, register_envs
+from snake_bullet.errors import ConfigError
 from snake_bullet.rollout import bouncing_gait
 from training.envs.reach import ReachEnv
 from training.learner.config import TaskConfig, load_config
@@ -98,6 +100,30 @@ def test_check_env(cache_dir, obs_mode):
         assert all(e in m for e, m in zip(expected, messages, strict=True))
     finally:
         env.close()
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="an X11 display is Linux's")
+def test_check_env_with_its_defaults_on_a_headless_machine(cache_dir, monkeypatch):
+    """No ``DISPLAY`` and no Xvfb: ``check_env`` with its defaults passes for every
+    registered id (it makes the env once per mode the instance lists, and ``human``
+    is not listed here), while ``render_mode="human"`` is still refused in one line."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    ids = [e for e in gymnasium.registry if e.startswith("SnakeBullet/")]
+    assert ids == [e[0] for e in ENVS]
+    for env_id in ids:
+        env = gymnasium.make(env_id, units=UNITS, cache_dir=cache_dir)
+        try:
+            assert env.unwrapped.metadata["render_modes"] == ["rgb_array"]
+            check_env(env.unwrapped)
+        finally:
+            env.close()
+        with pytest.raises(ConfigError) as refused:
+            gymnasium.make(env_id, units=UNITS, cache_dir=cache_dir, render_mode="human")
+        assert str(refused.value) == (
+            "no display for the PyBullet GUI window: DISPLAY is not set "
+            "(run on a desktop, or under xvfb-run)"
+        )
+    assert ReachEnv.metadata["render_modes"] == ["human", "rgb_array"]  # make passes human on
 
 
 # -- spaces ------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ from gymnasium.error import ResetNeeded
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import MAX_STEPS
 from snake_bullet.render.cameras import CAMERAS
-from snake_bullet.render.viewer import require_display, step_period
+from snake_bullet.render.viewer import display_problem, require_display, step_period
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder, bin_index
 from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT, ReachTask, backend_for, make_graph
@@ -36,6 +36,18 @@ FRAME_SIZE = (240, 180)
 WINDOW_SIZE = (800, 600)
 #: The task's own step cap, switched off: truncation belongs to the TimeLimit wrapper.
 _NO_CAP = sys.maxsize
+
+
+def available_render_modes(render_mode: str | None) -> list[str]:
+    """The render modes an env can open *here*: ``human`` only where a display is.
+
+    Gymnasium's ``check_env`` makes the env once per mode in the instance's
+    ``metadata["render_modes"]``, and on a headless server ``human`` cannot open its
+    window; the class's ``metadata`` keeps both, so ``gymnasium.make`` passes
+    ``render_mode="human"`` on to the constructor, which refuses it in one line."""
+    if render_mode == "human" or display_problem() is None:
+        return ["human", "rgb_array"]
+    return ["rgb_array"]
 
 
 class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
@@ -126,8 +138,12 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     client: :class:`snake_bullet.render.viewer.GuiViewer`), draws the current body on
     every ``reset`` and ``step``, and keeps the camera on the head; ``render()`` draws
     too and returns ``None``.  Without a display the constructor raises a one-line
-    ``ConfigError``.  ``close()`` closes the window; ``reset()`` after ``close()``
-    opens what ``close()`` released again.
+    ``ConfigError``, and the instance's ``metadata["render_modes"]`` is only
+    ``["rgb_array"]`` (:func:`available_render_modes`): Gymnasium's ``check_env`` makes
+    the env once per listed mode, so a headless server passes it with its defaults.
+    Deferring the display check to the first frame would not help: ``check_env``
+    resets the human env, and a human env draws at every reset.  ``close()`` closes
+    the window; ``reset()`` after ``close()`` opens what ``close()`` released again.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 2}  # noqa: RUF012
@@ -195,10 +211,14 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.info_mode, self.speed = info, speed
         self.width, self.height = width, height
         self._max_steps = max_episode_steps
-        self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.physics.control_dt}
         self._period = step_period(self.config.physics.control_dt, speed)
         if render_mode == "human":  # before anything is built: one line, never a crash
             require_display()
+        self.metadata = {
+            **self.metadata,
+            "render_modes": available_render_modes(render_mode),
+            "render_fps": 1.0 / self.config.physics.control_dt,
+        }
 
         cfg = self.config
         self.spec_unit = cfg.robot.spec
