@@ -8,6 +8,7 @@ mirror symmetry, parallel fill, and the cache against the continuous full simula
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import shutil
@@ -35,7 +36,7 @@ from snake_bullet.propagation import ShapeGraph, reachable_pairs
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import MAX_SOLVER_ITERATIONS, PhysicsConfig
 from snake_bullet.sim.world import World
-from snake_bullet.storage import write_checked_arrays
+from snake_bullet.storage import read_checked_arrays, write_checked_arrays
 
 ACTIONS, LIMIT = (-5, 5), 25
 PHYSICS = PhysicsConfig()
@@ -337,6 +338,113 @@ def test_a_malformed_file_is_reported_and_rebuilt(spec, tmp_path, content):
     rebuilt = _cache(spec, tmp_path, messages=messages)
     assert len(rebuilt) == 0 and rebuilt.dirty
     assert len(messages) == 1 and "\n" not in messages[0] and "rebuilding" in messages[0]
+
+
+# -- non-finite primitives ---------------------------------------------------------------------
+@pytest.mark.parametrize(("where", "column", "bad"), [
+    ("base", "dx", math.nan), ("base", "dyaw", -math.inf), ("journal", "dy", math.inf),
+])  # fmt: skip
+def test_a_non_finite_entry_behind_a_sound_checksum_is_dropped_and_simulated_again(
+    spec, tmp_path, where, column, bad
+):
+    """A NaN or inf value, written by a buggy writer into a file whose checksum is sound,
+    is never served: one line, the entry is dropped, simulated again on use, and the
+    next save leaves a clean file.  Mutation: keep the non-finite rows in the store's
+    ``_entries`` and the poisoned value is served (NaN pose)."""
+    pairs = [canonical_pair(p)[0] for p in _pairs(2, 3)]
+    simulated = _cache(spec, tmp_path / "simulated")
+    original = {p: simulated.get(*p) for p in pairs}
+    entries = dict(simulated.entries)
+    simulated.close()
+    poisoned = list(entries[pairs[0]])
+    poisoned[COLUMNS.index(column)] = bad
+    cache = _cache(spec, tmp_path)
+    if where == "base":
+        keys = sorted(entries)
+        values = np.array([poisoned if k == pairs[0] else entries[k] for k in keys])
+        arrays = {
+            "shapes": np.array([k[0] for k in keys], dtype=np.int16),
+            "targets": np.array([k[1] for k in keys], dtype=np.int16),
+            "values": values,
+        }
+        write_checked_arrays(
+            cache.path, arrays, kind=primitives.FORMAT, version=primitives.VERSION,
+            meta=cache.store.meta,
+        )  # fmt: skip
+        damaged = cache.path
+    else:
+        records = [(k, tuple(poisoned) if k == pairs[0] else v) for k, v in entries.items()]
+        cache.store.append(records)  # past the memo's check
+        damaged = cache.store.journal_path
+    cache.close()
+
+    messages: list[str] = []
+    loaded = _cache(spec, tmp_path, messages=messages)
+    assert messages == [
+        f"primitive cache {damaged} holds 1 entry(ies) with a non-finite value (NaN or inf) "
+        f"behind a sound checksum; dropped them (they are simulated again), "
+        f"kept {len(entries) - 1}"
+    ]
+    assert set(loaded.entries) == set(entries) - {pairs[0]} and loaded.dirty
+    assert loaded.get(*pairs[0]) == original[pairs[0]] and loaded.misses == 1
+    assert loaded.entries == entries
+    assert loaded.save() == cache.path
+    loaded.close()
+    messages.clear()
+    assert _cache(spec, tmp_path, messages=messages).entries == entries
+    assert messages == []
+
+
+@pytest.mark.parametrize("column", ["dx", "residual_speed"])
+def test_a_simulation_that_returns_a_non_finite_value_is_refused(
+    spec, tmp_path, monkeypatch, column
+):
+    """A diverged simulation (here a patched one) is refused in one line before anything
+    is stored, on the on-demand path and on the fill path.  The drift bounds alone pass
+    a NaN ``dx``.  Mutation: drop the finiteness test in ``PrimitiveCache._check`` and
+    both paths store and serve it."""
+    pair = canonical_pair(_pairs(2, 1)[0])[0]
+    value = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    value[COLUMNS.index(column)] = math.nan
+    assert DEFAULT_VALIDITY.accepts(tuple(value)) == (column != "drift")
+
+    def diverged(world, shape, target, coast):
+        return tuple(value)
+
+    monkeypatch.setattr(primitives, "simulate_primitive", diverged)
+    monkeypatch.setattr("snake_bullet.cache.fill.simulate_primitive", diverged)
+    cache = _cache(spec, tmp_path)
+    for attempt in (lambda: cache.get(*pair), lambda: fill(cache, [pair])):
+        with pytest.raises(CacheError) as refused:
+            attempt()
+        message = str(refused.value)
+        assert "\n" not in message and "non-finite primitive" in message
+        assert "--backend full" in message
+        assert len(cache) == 0 and not cache.dirty
+    cache.close()
+    assert not cache.store.journal_path.exists()  # nothing journaled either
+
+
+def test_rollout_never_prints_a_poisoned_primitive(tmp_path, capsys):
+    """The issue's case end to end: every ``dx`` in the cache file set to NaN behind a
+    sound checksum; ``rollout --json`` says so in one line and prints the same finite
+    poses as from a clean cache (it was NaN poses and exit 0)."""
+    from training.cli import main
+
+    argv = ["rollout", "--units", "2", "--actions", "++-", "--json", "--cache-dir", str(tmp_path)]
+    assert main(argv) == 0
+    clean = json.loads(capsys.readouterr().out)
+    (path,) = tmp_path.glob("primitives-*.sbc")
+    kind = {"kind": primitives.FORMAT, "version": primitives.VERSION}
+    arrays, meta = read_checked_arrays(path, **kind)
+    arrays["values"][:, 0] = math.nan
+    write_checked_arrays(path, arrays, meta=meta, **kind)
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    again = json.loads(captured.out)
+    assert again["head"] == clean["head"] and again["joints"] == clean["joints"]
+    assert all(math.isfinite(x) for pose in again["head"] for x in pose)
+    assert captured.err.count("\n") == 1 and "non-finite value" in captured.err
 
 
 # -- validity refusals ------------------------------------------------------------------------

@@ -214,7 +214,17 @@ class PrimitiveCache:
 
     # -- lookups ------------------------------------------------------------------
     def _check(self, key: Key, value: Value) -> None:
-        """The validity criterion, applied to fresh and loaded entries alike."""
+        """The validity criterion, applied to fresh and loaded entries alike.  A value
+        that is not finite is refused first: the drift bounds alone let a NaN
+        displacement through (the store drops such entries on load; a simulation that
+        returns one is refused here, before anything is stored)."""
+        if not all(math.isfinite(x) for x in value):
+            raise CacheError(
+                f"the step {key[0]} -> {key[1]} gave a non-finite primitive "
+                f"({', '.join(f'{x:g}' for x in value)}: {', '.join(COLUMNS)}); the physics "
+                "diverged with these settings, so it is not stored: check the config's "
+                "[physics], or use --backend full"
+            )
         if not self.validity.accepts(value):
             v = self.validity
             raise CacheError(

@@ -18,7 +18,9 @@ appended, so two cells do not simulate the same pair twice.
 
 Damage is reported in one line and repaired: a base that fails its checksum or
 belongs to other physics is rebuilt; a journal of another key is started again;
-a damaged or torn record is dropped and every other record kept.
+a damaged or torn record is dropped and every other record kept.  So is an entry
+holding a non-finite value (NaN or ±inf), whatever its checksum says: no physics
+step moves the body by NaN, so the writer was wrong, and the entry is simulated again.
 """
 
 from __future__ import annotations
@@ -78,15 +80,17 @@ class CacheStore:
         )
         self._offset = 0  # journal bytes already read
         self._base_mtime: int | None = None
+        self._journal_dropped = False  # the last repairing read dropped non-finite records
 
     # -- reading ------------------------------------------------------------------------
     def load(self) -> tuple[dict[Key, Value], bool]:
         """Everything on disk: ``(entries, base_needs_rewrite)``; damage noted in one line each."""
         entries, ok = self._read_base()
+        self._journal_dropped = False
         if self.journal_path.exists():  # reading creates nothing (no lock file otherwise)
             with FileLock(self.lock_path):
                 entries.update(self._read_journal(repair=True))
-        return entries, not ok
+        return entries, not ok or self._journal_dropped
 
     def poll(self) -> dict[Key, Value]:
         """Entries other processes added since the last read (a compaction re-reads the base)."""
@@ -129,7 +133,10 @@ class CacheStore:
             if not quiet:
                 self.notify(f"primitive cache {self.path} is corrupted ({exc}); rebuilding it")
             return {}, False
-        return _entries(shapes, targets, values), True
+        entries, dropped = _entries(shapes, targets, values)
+        if dropped and not quiet:
+            self.notify(_nonfinite_note(self.path, dropped, len(entries)))
+        return entries, not dropped
 
     def _read_journal(self, repair: bool, quiet: bool = False) -> dict[Key, Value]:
         """Journal records from the last offset (caller holds the lock)."""
@@ -158,9 +165,13 @@ class CacheStore:
         if repair and self.journal_path.stat().st_size > end:
             truncate_journal(self.journal_path, end)  # later appends must start on a frame
         self._offset = end
-        return self._decode(b"".join(payloads))
+        entries, dropped = self._decode(b"".join(payloads))
+        if dropped and not quiet:
+            self.notify(_nonfinite_note(self.journal_path, dropped, len(entries)))
+        self._journal_dropped = self._journal_dropped or (repair and dropped > 0)
+        return entries
 
-    def _decode(self, data: bytes) -> dict[Key, Value]:
+    def _decode(self, data: bytes) -> tuple[dict[Key, Value], int]:
         records = np.frombuffer(data, dtype=self._dtype)
         return _entries(records["shape"], records["target"], records["value"])
 
@@ -217,9 +228,24 @@ class CacheStore:
         return merged
 
 
-def _entries(shapes: np.ndarray, targets: np.ndarray, values: np.ndarray) -> dict[Key, Value]:
-    """Row-aligned arrays (base file or journal records) as ``{(shape, target): value}``."""
+def _nonfinite_note(path: Path, dropped: int, kept: int) -> str:
+    return (
+        f"primitive cache {path} holds {dropped} entry(ies) with a non-finite value "
+        f"(NaN or inf) behind a sound checksum; dropped them (they are simulated again), "
+        f"kept {kept}"
+    )
+
+
+def _entries(
+    shapes: np.ndarray, targets: np.ndarray, values: np.ndarray
+) -> tuple[dict[Key, Value], int]:
+    """Row-aligned arrays (base file or journal records) as ``{(shape, target): value}``,
+    without the rows holding a non-finite value, and how many those were."""
+    finite = np.isfinite(values).all(axis=1)
+    dropped = int(len(finite) - np.count_nonzero(finite))
+    if dropped:
+        shapes, targets, values = shapes[finite], targets[finite], values[finite]
     return {
         (tuple(s), tuple(t)): tuple(v)
         for s, t, v in zip(shapes.tolist(), targets.tolist(), values.tolist(), strict=True)
-    }
+    }, dropped
