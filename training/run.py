@@ -45,6 +45,7 @@ from snake_bullet.cache.cost import (
 from snake_bullet.cache.fill import default_jobs
 from snake_bullet.errors import ConfigError, RunDirError
 from snake_bullet.propagation import reachable_pair_count
+from snake_bullet.sim.provenance import provenance
 from snake_bullet.storage import (
     atomic_write_text,
     check_writable_dir,
@@ -275,6 +276,7 @@ class Run:
                 "visited_states": trainer.qtable.visited_states(),
             },
             "backend": cfg.backend,
+            **provenance(cfg.physics),  # what made the numbers: engine, its version, physics
         }
         if wall_s is not None:
             summary["wall_s"] = round(wall_s, 2)

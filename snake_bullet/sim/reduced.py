@@ -346,7 +346,7 @@ def _check_physics(physics: PhysicsConfig) -> None:
             expected(
                 "friction",
                 "'coulomb' in the reduced engine (native contact friction needs PyBullet's "
-                "contact solver: use World)",
+                "contact solver: use --engine pybullet)",
                 physics.friction,
             )
         )
@@ -355,7 +355,7 @@ def _check_physics(physics: PhysicsConfig) -> None:
             expected(
                 "servo gains (position_gain, velocity_gain)",
                 "(1, 1) in the reduced engine (only then does the servo follow the "
-                "reference exactly: use World)",
+                "reference exactly: use --engine pybullet)",
                 (physics.position_gain, physics.velocity_gain),
             )
         )

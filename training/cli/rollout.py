@@ -12,6 +12,7 @@ from snake_bullet.backends import BACKENDS, choose_backend
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import rollout, summarize
 from snake_bullet.sim.config import FRICTION_MODELS, PhysicsConfig
+from snake_bullet.sim.provenance import provenance
 from training.cli._types import (
     add_engine_argument,
     finite_float,
@@ -72,14 +73,14 @@ def _physics(args: argparse.Namespace) -> PhysicsConfig:
 
 def _simulate(
     args: argparse.Namespace, spec: UnitSpec, physics: PhysicsConfig
-) -> dict[str, list[list[float]]]:
-    """The one place that picks how a rollout is computed."""
+) -> tuple[str, dict[str, list[list[float]]]]:
+    """The one place that picks how a rollout is computed: the backend and the result."""
     pose = (args.x, args.y, args.yaw)
     backend, _ = choose_backend(args.backend, physics.friction)  # the default needs no note
     if backend == "cached":
         from snake_bullet.rollout import cached_rollout
 
-        return cached_rollout(
+        return backend, cached_rollout(
             args.units,
             args.actions,
             spec=spec,
@@ -87,7 +88,7 @@ def _simulate(
             pose=pose,
             cache_dir=args.cache_dir,
         )
-    return rollout(args.units, args.actions, spec=spec, physics=physics, pose=pose)
+    return backend, rollout(args.units, args.actions, spec=spec, physics=physics, pose=pose)
 
 
 def _write_gif(
@@ -103,7 +104,7 @@ def _write_gif(
 def run(args: argparse.Namespace) -> int:
     physics = _physics(args)
     spec = UnitSpec.from_urdf()  # read once, for the simulation and the GIF
-    result = _simulate(args, spec, physics)
+    backend, result = _simulate(args, spec, physics)
     if args.gif:
         _write_gif(args, spec, result)
     if args.json:
@@ -113,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
             "steps": len(result["head"]) - 1,
             "friction": physics.friction,
             "hz": physics.hz,
+            "backend": backend,
+            **provenance(physics),  # what made the numbers: engine, its version, physics
             "head": result["head"],
             "joints": result["joints"],
         }

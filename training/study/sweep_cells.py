@@ -20,6 +20,7 @@ from typing import Any
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.robot.generator import MAX_UNITS
+from snake_bullet.sim.provenance import provenance
 from snake_bullet.storage import atomic_write_bytes
 from training.learner.config import TrainConfig
 from training.learner.metrics import history_metrics, outcome_counts, success_curve
@@ -222,6 +223,7 @@ def run_cell(
     }
     return {
         "cell": asdict(cell),
+        **provenance(config.physics),  # what made the numbers, from the process that ran
         "row": row,
         "outcome_counts": outcome_counts(history.outcome),
         "curve": success_curve(history.outcome),
