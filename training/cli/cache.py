@@ -1,4 +1,4 @@
-"""``snake-bullet cache``: pre-fill or inspect the exact motion-primitive cache."""
+"""``snake-bullet cache``: pre-fill, inspect, list and prune the motion-primitive cache."""
 
 from __future__ import annotations
 
@@ -45,6 +45,93 @@ def add_parser(sub: Any) -> None:
     )
     fill.set_defaults(func=_fill)
     info.set_defaults(func=_info)
+    _add_manage_parsers(verbs)
+
+
+def _add_manage_parsers(verbs: Any) -> None:
+    from snake_bullet.sim.config import ENGINES
+
+    listing = verbs.add_parser(
+        "list", help="every cache file: N, engine, physics, size, entries, current or stale"
+    )
+    prune = verbs.add_parser(
+        "prune",
+        help="remove the stale cache files (or --all, or those of --units N / --engine E)",
+    )
+    for q in (listing, prune):
+        q.add_argument("--cache-dir", type=directory, help="cache directory")
+        q.add_argument(
+            "--config",
+            help="TOML config whose unit decides current or stale (default: the paper's unit)",
+        )
+    prune.add_argument("--all", action="store_true", help="remove every cache file")
+    prune.add_argument("--units", type=unit_count, help="remove the files of N units")
+    prune.add_argument("--engine", choices=ENGINES, help="remove the files of this engine")
+    prune.add_argument("--dry-run", action="store_true", help="say what would go; remove nothing")
+    listing.set_defaults(func=_list)
+    prune.set_defaults(func=_prune)
+
+
+def _scan(args: argparse.Namespace) -> tuple[Any, list[Any], list[Any]]:
+    from pathlib import Path
+
+    from snake_bullet.cache.manage import scan
+    from snake_bullet.storage import default_cache_dir
+    from training.learner.config import load_config
+
+    folder = Path(args.cache_dir) if args.cache_dir is not None else default_cache_dir()
+    found, others = scan(folder, load_config(args.config).robot.spec)
+    return folder, found, others
+
+
+def _list(args: argparse.Namespace) -> int:
+    from snake_bullet.cache.manage import human_size
+
+    folder, found, others = _scan(args)
+    if not found:
+        print(f"no primitive cache files in {folder}")
+        return 0
+    rows = [("N", "engine", "physics", "size", "entries", "status", "file")]
+    for k in found:
+        status = k.status if not k.reason else f"{k.status} ({k.reason})"
+        rows.append((str(k.units), k.engine or "?", k.physics, human_size(k.size),
+                     f"{k.entries:,}", status, k.stem))  # fmt: skip
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
+    for row in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=False)) + "  " + row[-1])
+    stale = [k for k in found if k.status == "stale"]
+    total = human_size(sum(k.size for k in found))
+    print(
+        f"{len(found)} cache key(s), {total} in {folder}; {len(stale)} stale "
+        f"({human_size(sum(k.size for k in stale))}): cache prune removes them"
+        + (f"; not a primitive cache, never pruned: {', '.join(_names(others))}" if others else "")
+    )
+    return 0
+
+
+def _names(paths: list[Any]) -> list[str]:
+    return [p.name + ("/" if p.is_dir() else "") for p in paths]
+
+
+def _prune(args: argparse.Namespace) -> int:
+    from snake_bullet.cache.manage import human_size, prune, select
+
+    if args.all and (args.units is not None or args.engine is not None):
+        from snake_bullet.errors import ConfigError
+
+        raise ConfigError("--all removes everything: give it alone, or --units / --engine")
+    folder, found, _ = _scan(args)
+    chosen = select(found, everything=args.all, units=args.units, engine=args.engine)
+    if not chosen:
+        print(f"nothing to remove in {folder} ({len(found)} cache key(s) kept)")
+        return 0
+    size = prune(chosen, dry_run=args.dry_run)
+    verb = "would remove" if args.dry_run else "removed"
+    for k in chosen:
+        print(f"{verb} {k.stem} (N={k.units}, {k.engine or '?'}, {k.status}, "
+              f"{human_size(k.size)}, {len(k.files)} file(s))")  # fmt: skip
+    print(f"{verb} {len(chosen)} cache key(s), {human_size(size)}; kept {len(found) - len(chosen)}")
+    return 0
 
 
 def _setup(args: argparse.Namespace, jobs: int) -> tuple[Any, Any]:
