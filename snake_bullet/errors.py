@@ -33,6 +33,10 @@ class RunDirError(SnakeBulletError):
     """A run directory is in a state that forbids the requested action."""
 
 
+class WorkerError(SnakeBulletError):
+    """A worker process (local pool or Ray task) died, or could not start."""
+
+
 def expected(what: str, wanted: str, got: object) -> str:
     """Format the uniform 'expected X, got Y' message used across the package."""
     return f"{what}: expected {wanted}, got {got!r}"

@@ -403,12 +403,23 @@ def check_train_feasible(
     in the engine's cost model (:func:`snake_bullet.cache.cost.estimated_seconds`) is
     what is refused past :data:`MAX_ON_DEMAND_HOURS`.  A full-backend PyBullet body too
     long for its solver (its iterations, :meth:`PhysicsConfig.iterations_for`) is refused
-    before its URDF is built.
+    before its URDF is built.  Last, a cached-backend config's world is built once here
+    (:func:`snake_bullet.cache.fill.check_worker_start`), so that what the simulating
+    workers would refuse is refused before any of them starts, or anything is written.
     """
     if config.backend == "full" and config.physics.engine == "pybullet":
         config.physics.iterations_for(config.robot.units)
     if config.backend != "cached":
         return None
+    note = _on_demand_note(config, jobs, prefill, trials)
+    fill.check_worker_start(config.robot.spec, config.robot.units, config.physics)
+    return note
+
+
+def _on_demand_note(
+    config: TrainConfig, jobs: int | None, prefill: bool | None, trials: int | None
+) -> str | None:
+    """:func:`check_train_feasible`'s bounds for the cached backend."""
     task, units, physics = config.task, config.robot.units, config.physics
     workers = default_jobs(jobs)
     if prefill or (prefill is None and should_prefill(config)):

@@ -4,7 +4,9 @@ Three callers simulate many primitives: ``cache fill`` and a sweep's optional
 prefill (every reachable pair, :func:`prefill`), and a training run or rollout
 that meets a missing pair (:class:`OnDemand`, used by the cached backend).  All
 go through :class:`Simulator`: ``jobs`` *spawned* worker processes (a forked
-PyBullet client is not safe), or this process for one job.  Results are added to
+PyBullet client is not safe; :mod:`snake_bullet.workers`: a worker that cannot start or
+dies fails the command once), or this process for one job.  What a worker checks at
+start is checked here first (:func:`check_worker_start`).  Results are added to
 the :class:`~snake_bullet.cache.memo.PrimitiveCache` as they arrive, which
 journals them at once, so a killed fill keeps what it finished.
 
@@ -22,6 +24,7 @@ changes a value and an on-demand run equals a prefilled one.
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sys
@@ -30,6 +33,7 @@ from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+from snake_bullet import workers
 from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.cache.primitive import Key, Value, canonical_pairs, simulate_primitive
 from snake_bullet.interrupts import sigterm_as_interrupt
@@ -95,13 +99,9 @@ class Simulator:
 
                 self._world = make_world(self.units, self.spec, self.physics)
         elif self.pool is None:
-            import multiprocessing
-
-            context = multiprocessing.get_context("spawn")
-            self.pool = context.Pool(
-                self.jobs,
-                initializer=_init_worker,
-                initargs=(self.spec, self.units, self.physics, self.coast),
+            check_worker_start(self.spec, self.units, self.physics)
+            self.pool = workers.start_pool(
+                self.jobs, _init_worker, (self.spec, self.units, self.physics, self.coast)
             )
         return self
 
@@ -113,23 +113,32 @@ class Simulator:
             for chunk in chunks:
                 yield simulate_in(self._world, self.coast, chunk)
         else:
-            yield from self.pool.imap_unordered(_simulate_chunk, chunks)
+            from concurrent.futures import as_completed
+
+            futures = [workers.submit(self.pool, _simulate_chunk, c) for c in chunks]
+            for future in as_completed(futures):
+                yield workers.result(future, what="a cache fill")
 
     def submit(self, chunk: list[Key], done: Callable[[object], None] | None = None) -> Any:
         """Start one chunk in the background; ``.get()`` on the result waits for it, and
-        ``done`` is called (from another thread) when it has finished."""
+        ``done`` is called (from another thread) when it has finished without error (after
+        an error the command ends: nothing more is scheduled)."""
         self.start()
         if self.pool is None:
             result = _Done(simulate_in(self._world, self.coast, chunk))
             if done is not None:
                 done(None)
             return result
-        return self.pool.apply_async(_simulate_chunk, (chunk,), callback=done, error_callback=done)
+        future = workers.submit(self.pool, _simulate_chunk, chunk)
+        if done is not None:
+            future.add_done_callback(
+                lambda f: None if f.cancelled() or f.exception() is not None else done(None)
+            )
+        return _Pending(future)
 
     def close(self) -> None:
         if self.pool is not None:
-            self.pool.terminate()
-            self.pool.join()
+            workers.terminate(self.pool)
             self.pool = None
         if self._world is not None:
             self._world.close()
@@ -140,6 +149,29 @@ class Simulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+@functools.lru_cache(maxsize=64)
+def check_worker_start(spec: UnitSpec, units: int, physics: PhysicsConfig) -> None:
+    """Build and close here, once, the world each worker builds at start, so that what a
+    worker would refuse (the engine's library, a physics option only the engine checks)
+    is refused in one line before any worker starts.  Remembered once it passes."""
+    from snake_bullet.sim.engines import make_world
+
+    make_world(units, spec, physics).close()
+
+
+class _Pending:
+    """A chunk running in a worker, with the ``AsyncResult`` interface used here."""
+
+    def __init__(self, future: Any) -> None:
+        self.future = future
+
+    def ready(self) -> bool:
+        return bool(self.future.done())
+
+    def get(self, timeout: float | None = None) -> list[Result]:
+        return workers.result(self.future, timeout, what="an on-demand simulation")
 
 
 class _Done:

@@ -18,10 +18,16 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from snake_bullet.cache.fill import Result, chunked, progress_bar, simulate_in
+from snake_bullet.cache.fill import (
+    Result,
+    check_worker_start,
+    chunked,
+    progress_bar,
+    simulate_in,
+)
 from snake_bullet.cache.memo import PrimitiveCache
 from snake_bullet.cache.primitive import Key, canonical_pairs
-from snake_bullet.errors import ConfigError, expected
+from snake_bullet.errors import ConfigError, SnakeBulletError, WorkerError, expected
 from snake_bullet.interrupts import sigterm_as_interrupt
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
@@ -81,6 +87,21 @@ def check_ray_address(address: str | None, timeout_s: float = RAY_CONNECT_TIMEOU
     )
 
 
+def task_error(exc: BaseException, what: str) -> SnakeBulletError:
+    """One line for a failed Ray task: its own refusal when it raised one, else what it
+    raised or what ended its worker (without Ray's remote traceback)."""
+    cause = getattr(exc, "cause", None)
+    if isinstance(cause, SnakeBulletError):
+        return cause
+    if cause is not None:
+        first = (str(cause).strip().splitlines() or [""])[0]
+        return WorkerError(f"a Ray task failed during {what}: {type(cause).__name__}: {first}")
+    return WorkerError(
+        f"a Ray worker died during {what} ({type(exc).__name__}); everything finished "
+        "before is kept: rerun to resume"
+    )
+
+
 def simulate_shard(
     spec: UnitSpec, units: int, physics: PhysicsConfig, coast: float, shard: Sequence[Key]
 ) -> list[Result]:
@@ -113,6 +134,7 @@ def ray_fill(
     todo = cache.missing(pairs)
     if not todo:
         return 0
+    check_worker_start(cache.spec, cache.units, cache.physics)  # what every task does first
     couples = len(canonical_pairs(pairs))  # one simulation per mirror couple
     started = False
     if not ray.is_initialized():
@@ -123,7 +145,9 @@ def ray_fill(
         started = True
     done = 0
     try:
-        task = ray.remote(num_cpus=1)(simulate_shard)
+        # No retries: a task fails once (a shard that refuses would refuse again), and
+        # what finished is journaled, so a rerun resumes.
+        task = ray.remote(num_cpus=1, max_retries=0)(simulate_shard)
         with (
             sigterm_as_interrupt(),
             progress_bar(
@@ -137,7 +161,12 @@ def ray_fill(
             waiting = [task.remote(*args, s) for s in chunked(todo, shard_size)]
             while waiting:
                 ready, waiting = ray.wait(waiting, num_returns=1)
-                results = ray.get(ready[0])
+                try:
+                    results = ray.get(ready[0])
+                except ray.exceptions.RayError as exc:
+                    for ref in waiting:  # on a cluster that outlives us, too
+                        ray.cancel(ref, force=True)
+                    raise task_error(exc, "a Ray fill") from None
                 cache.add(results)  # journaled now: a finished shard survives a kill
                 done += len(results)
                 bar.update(len(results))

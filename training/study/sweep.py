@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from snake_bullet.cache.fill_ray import check_ray_address, import_ray
+from snake_bullet.cache.fill_ray import check_ray_address, import_ray, task_error
 from snake_bullet.errors import ConfigError, RunDirError, expected
 from snake_bullet.storage import atomic_write_text, check_writable_dir
 from training.learner.config import TrainConfig, diff_configs
@@ -90,11 +90,15 @@ class Sweep:
             or aliasing_episodes < 1
         ):
             raise ConfigError(expected("aliasing episodes", "an integer >= 1", aliasing_episodes))
+        from snake_bullet.cache.fill import check_worker_start
         from training.run import check_train_feasible
 
         for units in sorted({c.units for c in cells}):  # the cache's own limits first
             trials = max(c.trials for c in cells if c.units == units)
-            check_train_feasible(config.replace(**{"robot.units": units}), jobs, trials=trials)
+            config_n = config.replace(**{"robot.units": units})
+            check_train_feasible(config_n, jobs, trials=trials)
+            # What each cell's worker builds first (either backend), refused here once.
+            check_worker_start(config_n.robot.spec, units, config_n.physics)
         self.budget = budget if budget is not None else BudgetRule()
         # Validates every cell and refuses a grid that cannot run, before anything runs.
         self.estimate = check_grid(config, cells, jobs or os.cpu_count() or 1, self.budget)
@@ -260,15 +264,21 @@ class Sweep:
                 _, record, error = run_cell_caught(self._task(cell))
                 done(record, cell, error)
             return
-        import multiprocessing
+        from concurrent.futures import as_completed
 
-        context = multiprocessing.get_context("spawn")
-        tasks = [self._task(cell) for cell in todo]
-        # Leaving the block terminates the workers at once, so an interrupted sweep
-        # stops now instead of finishing (and then discarding) the running cells.
-        with context.Pool(min(self.jobs, len(todo)), initializer=quiet_worker) as pool:
-            for cell, record, error in pool.imap_unordered(run_cell_caught, tasks):
+        from snake_bullet import workers
+
+        # A worker that cannot start or dies ends the sweep once (finished cells are kept);
+        # leaving the block terminates the workers at once, so an interrupted sweep stops
+        # now instead of finishing (and then discarding) the running cells.
+        pool = workers.start_pool(min(self.jobs, len(todo)), quiet_worker)
+        try:
+            futures = [workers.submit(pool, run_cell_caught, self._task(c)) for c in todo]
+            for future in as_completed(futures):
+                cell, record, error = workers.result(future, what="a sweep cell")
                 done(record, cell, error)
+        finally:
+            workers.terminate(pool)
 
     def _run_ray(self, todo: list[Cell], done: Callable[..., None]) -> None:
         ray = import_ray()
@@ -284,7 +294,7 @@ class Sweep:
             for units in sorted({c.units for c in todo}):
                 payload = self._cache_bytes(units)
                 shipped[units] = ray.put(payload) if payload is not None else None
-            task = ray.remote(num_cpus=1)(run_cell)
+            task = ray.remote(num_cpus=1, max_retries=0)(run_cell)  # a cell fails once
             refs = {
                 task.remote(
                     self.base,
@@ -302,8 +312,8 @@ class Sweep:
                 cell = refs[ready[0]]
                 try:
                     record = ray.get(ready[0])
-                except Exception as exc:  # a task error arrives wrapped; report and go on
-                    done(None, cell, exc)
+                except ray.exceptions.RayError as exc:  # one line for the cell; go on
+                    done(None, cell, task_error(exc, f"cell {cell.name}"))
                 else:
                     done(record, cell, None)
         finally:
