@@ -119,6 +119,7 @@ class Sweep:
         self.progress, self.notify = progress, notify
         self.cells_dir = self.out / "cells"
         self.timings: dict[str, float] = {}
+        self._check_directory()  # a resume refused now, before any line about its cells
 
     # -- directory ------------------------------------------------------------------
     @property
@@ -134,11 +135,26 @@ class Sweep:
 
     def _claim_directory(self) -> None:
         """Write the manifest, or refuse a directory made with a different base config."""
+        if not self._check_directory():
+            manifest = {
+                "format": FORMAT,
+                "version": VERSION,
+                "base_digest": self.digest,
+                "cell_keys": list(CELL_KEYS),
+                "base_config": self.base,
+                "budget": self.budget.to_dict(),
+            }
+            text = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+            atomic_write_text(self.manifest_path, text)
+
+    def _check_directory(self) -> bool:
+        """Refuse a directory made with a different base config or budget rule (called
+        first, from ``__init__``: before any line about its cells); whether it has one."""
         if self.manifest_path.exists():
             try:
                 manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
                 old = base_config(manifest["base_config"])
-            except (ValueError, KeyError, ConfigError) as exc:
+            except (ValueError, KeyError, TypeError, ConfigError) as exc:
                 raise RunDirError(
                     f"{self.manifest_path}: unreadable sweep manifest ({exc})"
                 ) from None
@@ -158,16 +174,8 @@ class Sweep:
                     f"this call asks for {self.budget.describe()}; a sweep never mixes two "
                     "rules: use another --out or the same --budget"
                 )
-            return
-        manifest = {
-            "format": FORMAT,
-            "version": VERSION,
-            "base_digest": self.digest,
-            "cell_keys": list(CELL_KEYS),
-            "base_config": self.base,
-            "budget": self.budget.to_dict(),
-        }
-        atomic_write_text(self.manifest_path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+            return True
+        return False
 
     def load_records(self) -> dict[str, dict[str, Any]]:
         """Every readable finished cell in the directory, by cell name."""

@@ -1,0 +1,58 @@
+"""A refusal prints only the refusal, and contradictory options are refused up front.
+
+Each row: exit 2, exactly one line on stderr (no progress, note or "ignoring" line
+before it), no traceback, nothing on stdout, and the folder left as it was.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from training.cli import main
+from training.learner.config import load_config
+from training.study.sweep import Sweep
+from training.study.sweep_cells import plan_cells
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def _refused(argv: list[str], folder: Path, capsys: pytest.CaptureFixture[str]) -> str:
+    """Run ``argv`` in ``folder``; check the refusal shape and return its one line."""
+    before = _snapshot(folder)
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse usage errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    assert (code, out) == (2, ""), err
+    assert "Traceback" not in err
+    assert err.count("\n") == 1 and err.endswith("\n"), err
+    assert err.startswith(f"snake-bullet {argv[0]}: error: "), err
+    assert _snapshot(folder) == before, "a refused command changed its folder"
+    return err
+
+
+def test_a_refused_sweep_resume_prints_only_the_refusal(tmp_path, monkeypatch, capsys):
+    """A sweep directory of another config with two cell files: the refusal used to come
+    after the estimate line and one false "ignoring …; the cell will run again" line per
+    cell.  Mutation: removing ``self._check_directory()`` from ``Sweep.__init__`` brings
+    those three lines back before it."""
+    monkeypatch.chdir(tmp_path)
+    held = load_config()
+    held = held.replace(**{"learning.temperature": held.learning.temperature * 2})
+    cells = plan_cells([2], [0, 1], [0], 5)
+    old = Sweep("sweep", held, cells, jobs=1, progress=False, cache_dir="cache")
+    old._claim_directory()
+    (tmp_path / "sweep" / "cells").mkdir()
+    for cell in cells:
+        record = {"format": "snake-bullet-sweep", "base_digest": old.digest, "cell": {}}
+        (tmp_path / "sweep" / "cells" / f"{cell.name}.json").write_text(json.dumps(record))
+    argv = ["sweep", "--out", "sweep", "--units", "2", "--past", "0,1", "--seeds", "1",
+            "--trials", "5", "--jobs", "1", "--cache-dir", "cache", "--no-plots"]  # fmt: skip
+    err = _refused(argv, tmp_path, capsys)
+    assert "holds a sweep with a different config (differs in learning.temperature)" in err
