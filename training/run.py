@@ -43,7 +43,8 @@ from snake_bullet.cache.cost import (
     faster_engine_hint,
 )
 from snake_bullet.cache.fill import default_jobs
-from snake_bullet.errors import ConfigError, RunDirError
+from snake_bullet.configio import from_mapping
+from snake_bullet.errors import ConfigError, RunDirError, SnakeBulletError
 from snake_bullet.propagation import reachable_pair_count
 from snake_bullet.storage import (
     atomic_write_text,
@@ -109,6 +110,7 @@ class Run:
         self.dir = Path(directory)
         self.config = config
         self.checkpoint = self.dir / CHECKPOINT
+        self._loaded: tuple[dict[str, Any], dict[str, Any]] | None = None  # arrays, meta
         if self.dir.exists() and not self.dir.is_dir():
             raise RunDirError(f"run directory {str(self.dir)!r} is a file; choose another --out")
         if resume:
@@ -121,6 +123,7 @@ class Run:
                     f"cannot resume {str(self.dir)!r} with a different config; differing keys: "
                     + ", ".join(differing)
                 )
+            self._check_written_with(saved)
         elif self.dir.exists() and any(self.dir.iterdir()):
             raise RunDirError(
                 f"run directory {str(self.dir)!r} already exists; pass --resume "
@@ -141,6 +144,28 @@ class Run:
             ) from None
         self.resume = resume
         self._writer = _Writer()
+
+    def _check_written_with(self, saved: TrainConfig) -> None:
+        """Refuse, before any work, a run whose ``config.toml`` no longer matches the config
+        its checkpoint was written with (a hand edit), naming the differing keys; every
+        ``evaluate`` mode and ``train --resume`` open a run through here.  The checkpoint
+        read is kept for :meth:`load_checkpoint`."""
+        self._loaded = read_checked_arrays(
+            self.checkpoint, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
+        )
+        meta = self._loaded[1]
+        if meta.get("config_digest") == saved.digest(exclude_trials=True):
+            return
+        try:
+            written = from_mapping(TrainConfig, meta["config"])
+            keys = [k for k in diff_configs(written, saved) if k != "learning.trials"]
+            differing = "differing keys: " + (", ".join(keys) or "none (another release?)")
+        except (KeyError, TypeError, SnakeBulletError):  # a checkpoint from before "config"
+            differing = f"checkpoint digest {meta.get('config_digest')!r}"
+        raise RunDirError(
+            f"{str(self.dir)!r}: its checkpoint was written by a different config than its "
+            f"config.toml now holds ({differing}); restore config.toml, or train a new run"
+        )
 
     @classmethod
     def open_existing(cls, directory: str | Path) -> Run:
@@ -216,10 +241,13 @@ class Run:
         self._writer.wait()
 
     def load_checkpoint(self, trainer: Trainer) -> None:
-        arrays, meta = read_checked_arrays(
+        """Restore the trainer from the checkpoint, which must have been written by this
+        run's config (``evaluate --engine`` rolls it out on another engine)."""
+        loaded, self._loaded = self._loaded, None
+        arrays, meta = loaded or read_checked_arrays(
             self.checkpoint, kind=CHECKPOINT_KIND, version=CHECKPOINT_VERSION
         )
-        digest = trainer.config.digest(exclude_trials=True)
+        digest = self.config.digest(exclude_trials=True)
         if meta.get("config_digest") != digest:
             raise RunDirError(
                 f"cannot resume {str(self.dir)!r}: its checkpoint was written by a different "

@@ -217,6 +217,8 @@ class Trainer:
             "rng": self.rng.bit_generator.state,
             "trials_done": len(self.history),
             "config_digest": self.config.digest(exclude_trials=True),
+            # What the digest covers, so a mismatch can name its keys (training/run.py).
+            "config": self.config.to_dict(),
         }
         return arrays, meta
 
