@@ -7,6 +7,7 @@ before it), no traceback, nothing on stdout, and the folder left as it was.
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -56,3 +57,49 @@ def test_a_refused_sweep_resume_prints_only_the_refusal(tmp_path, monkeypatch, c
             "--trials", "5", "--jobs", "1", "--cache-dir", "cache", "--no-plots"]  # fmt: skip
     err = _refused(argv, tmp_path, capsys)
     assert "holds a sweep with a different config (differs in learning.temperature)" in err
+
+
+SWEEP = ["sweep", "--out", "sweep", "--units", "2", "--past", "0", "--seeds", "1",
+         "--jobs", "1", "--cache-dir", "cache", "--no-plots"]  # fmt: skip
+EVALUATE = ["evaluate", "--run", "run", "--cache-dir", "cache"]
+#: Contradictory options: (id, argv, what the one line must say).
+CONTRADICTIONS = [
+    ("plateau-min-above-cap", [*SWEEP, "--trials", "5000", "--budget", "plateau",
+     "--min-trials", "6000"], "minimum of 6,000 trials (--min-trials) is above the cells' "
+     "trial cap of 5,000 (--trials)"),
+    ("plateau-default-min-above-cap", [*SWEEP, "--trials", "5000", "--budget", "plateau"],
+     "minimum of 20,000 trials (--min-trials) is above the cells' trial cap of 5,000"),
+    ("episodes-without-stochastic", [*EVALUATE, "--episodes", "5"],
+     "error: --episodes: only with --stochastic"),
+    ("temperature-without-stochastic", [*EVALUATE, "--units", "3", "--temperature", "2"],
+     "error: --temperature: only with --stochastic"),
+    ("seed-without-stochastic", [*EVALUATE, "--seed", "3"],
+     "error: --seed: only with --stochastic"),
+    ("speed-without-gui", [*EVALUATE, "--speed", "2"], "error: --speed: only with --gui"),
+    ("json-greedy", [*EVALUATE, "--json"], "error: --json: only with --units or --stochastic"),
+    ("gif-with-units", [*EVALUATE, "--units", "3", "--gif", "a.gif"],
+     "error: --gif: only for the run's own greedy rollout"),
+    ("gui-with-gif", [*EVALUATE, "--gui", "--gif", "a.gif"], "error: --gui: not with --gif"),
+    ("speed-0", [*EVALUATE, "--gui", "--speed", "0"], "--speed: expected a number > 0, got '0'"),
+    ("speed-neg", [*EVALUATE, "--gui", "--speed", "-2"], "expected a number > 0, got '-2'"),
+    ("speed-nan", [*EVALUATE, "--gui", "--speed", "nan"],
+     "argument --speed: expected a finite number, got 'nan'"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("argv", "expect"), [c[1:] for c in CONTRADICTIONS], ids=[c[0] for c in CONTRADICTIONS]
+)
+def test_contradictory_options_are_refused_up_front(argv, expect, tmp_path, monkeypatch, capsys):
+    """Each row refuses before any work (no run needed: the options are checked first)
+    and writes nothing.  Mutations: dropping the plateau check of ``Sweep.__init__``
+    announces the rule and runs (the two plateau rows); dropping ``_check_modes`` from
+    ``evaluate._run`` fails the five mode-only rows (they reach the missing run)."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    (tmp_path / "run").mkdir()
+    start = time.perf_counter()
+    err = _refused(argv, tmp_path, capsys)
+    assert time.perf_counter() - start < 1.0
+    assert expect in err, err
+    assert not (tmp_path / "sweep").exists() and not (tmp_path / "cache").exists()

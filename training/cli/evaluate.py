@@ -45,10 +45,14 @@ def add_parser(sub: Any) -> None:
         "--stochastic", action="store_true", help="also --episodes Boltzmann (eq. 12) trials"
     )
     p.add_argument(
-        "--episodes", type=trial_count, default=100, help="stochastic trials (default 100)"
+        "--episodes", type=trial_count, help="--stochastic: Boltzmann trials (default 100)"
     )
-    p.add_argument("--temperature", type=positive_float, help="Boltzmann T (default: the run's)")
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="stochastic trials' seed")
+    p.add_argument(
+        "--temperature", type=positive_float, help="--stochastic: Boltzmann T (default: the run's)"
+    )
+    p.add_argument(
+        "--seed", type=nonnegative_int, help="--stochastic: the trials' seed (default 0)"
+    )
     p.add_argument("--json", action="store_true", help="transfer: print one JSON object")
     p.add_argument("--gif", type=writable_file, help="also write an animated GIF of the rollout")
     p.add_argument(
@@ -60,7 +64,6 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--speed",
         type=positive_float,
-        default=1.0,
         help="--gui: times real time (default 1: one control step per 0.5 s)",
     )
     p.add_argument("--cache-dir", type=writable_directory, help="primitive cache directory")
@@ -68,7 +71,30 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=_run)
 
 
+#: Options that mean something in one mode only: (option, attribute, the mode it needs).
+MODE_ONLY = (
+    ("--episodes", "episodes", "stochastic"),
+    ("--temperature", "temperature", "stochastic"),
+    ("--seed", "seed", "stochastic"),
+    ("--speed", "speed", "gui"),
+)
+
+
+def _check_modes(args: argparse.Namespace) -> None:
+    """Refuse, before any work, an option the chosen mode would ignore (it used to be
+    silently dropped: ``--episodes 5`` without ``--stochastic`` ran one greedy trial)."""
+    for flag, name, mode in MODE_ONLY:
+        if getattr(args, name) is not None and not getattr(args, mode):
+            raise ConfigError(f"{flag}: only with --{mode}")
+    if args.json and not (args.units is not None or args.stochastic):
+        raise ConfigError("--json: only with --units or --stochastic (the transfer result)")
+    args.episodes = 100 if args.episodes is None else args.episodes
+    args.seed = 0 if args.seed is None else args.seed
+    args.speed = 1.0 if args.speed is None else args.speed
+
+
 def _run(args: argparse.Namespace) -> int:
+    _check_modes(args)
     if args.gui:
         return _watch(args)
     if args.units is not None or args.stochastic:

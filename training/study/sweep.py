@@ -120,6 +120,13 @@ class Sweep:
         self.cells_dir = self.out / "cells"
         self.timings: dict[str, float] = {}
         self._check_directory()  # a resume refused now, before any line about its cells
+        cap = min(c.trials for c in cells)
+        if self.budget.kind == "plateau" and self.budget.min_trials > cap:
+            raise ConfigError(  # it used to be announced, then capped without a word
+                f"budget plateau: its minimum of {self.budget.min_trials:,} trials "
+                f"(--min-trials) is above the cells' trial cap of {cap:,} (--trials); raise "
+                "--trials or lower --min-trials"
+            )
 
     # -- directory ------------------------------------------------------------------
     @property
