@@ -84,8 +84,9 @@ def test_a_toy_engine_fills_a_cache_and_trains_through_the_cli(toy, tmp_path, ca
     assert main([*train, "--jobs", "1", "--out", str(out), "--cache-dir", str(cache)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["trials"] == 30
-    # Every primitive came from the filled cache: the training built no world at all.
-    assert toy_engine.BUILT == []
+    # Every primitive came from the filled cache: the training stepped no world (its
+    # feasibility check builds one, unstepped, to refuse up front what a worker would).
+    assert toy_engine.BUILT and all(w.steps == 0 and w.closed for w in toy_engine.BUILT)
     assert "toy" in (out / "config.toml").read_text()
     capsys.readouterr()
 
