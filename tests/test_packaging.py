@@ -28,12 +28,13 @@ _LINT = (
 )
 
 
-def _lint_imports(cwd: Path, *flags: str) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "PYTHONPATH": str(cwd)}
+def _lint_imports(
+    cwd: Path, *flags: str, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-c", _LINT, "--no-cache", *flags],
         cwd=cwd,
-        env=env,
+        env={**os.environ, "PYTHONPATH": str(cwd), **(env or {})},
         capture_output=True,
         text=True,
         timeout=120,
@@ -67,46 +68,64 @@ def test_layer_contracts_are_kept():
     assert "0 broken" in result.stdout
 
 
+def _contract_ids() -> dict[str, str]:
+    """Each contract's name (as ``lint-imports`` prints it) to its id, from pyproject.toml."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]
+    return {contract["name"]: contract["id"] for contract in config["contracts"]}
+
+
+def _contract_verdicts(tree: Path) -> dict[str, str]:
+    """Every contract's id to ``KEPT`` or ``BROKEN``, from one ``lint-imports`` of ``tree``
+    (its report lists one contract a line when the terminal is wide enough)."""
+    ids = _contract_ids()
+    result = _lint_imports(tree, env={"COLUMNS": "1000"})
+    verdicts = {}
+    for line in result.stdout.splitlines():
+        name, _, verdict = line.rpartition(" ")
+        if name in ids and verdict in ("KEPT", "BROKEN"):
+            verdicts[ids[name]] = verdict
+    assert set(verdicts) == set(ids.values()), result.stdout + result.stderr
+    return verdicts
+
+
 @needs_linter
 @pytest.mark.parametrize(
-    ("module", "line", "contract"),
+    ("module", "imported", "contract"),
     [
-        # The physics layer imports the learner.
-        (
-            "snake_bullet/poses.py",
-            "import training.learner.config  # noqa\n",
-            "physics-below-training",
-        ),
-        # A learner module talks to pybullet itself.
-        ("training/learner/encoding.py", "import pybullet  # noqa\n", "training-no-pybullet"),
+        # The physics layer imports the learner (a module that imports nothing back).
+        ("snake_bullet/poses.py", "training.learner.hypot", "physics-below-training"),
         # The learner imports a study; a report imports the run layer above it.
-        (
-            "training/learner/encoding.py",
-            "import training.study.spaces  # noqa\n",
-            "training-layers",
-        ),
-        ("training/report/plots.py", "import training.run  # noqa\n", "training-layers"),
+        ("training/learner/encoding.py", "training.study.spaces", "training-layers"),
+        ("training/report/plots.py", "training.run", "training-layers"),
         # The robot imports the physics above it.
-        (
-            "snake_bullet/robot/unit.py",
-            "import snake_bullet.sim.config  # noqa\n",
-            "snake-bullet-layers",
-        ),
-        # The cache builds a PyBullet world itself instead of asking the seam.
-        ("snake_bullet/cache/cost.py", "import snake_bullet.sim.world  # noqa\n", "engine-seam"),
-        # The cache imports an engine's library.
-        ("snake_bullet/cache/cost.py", "import pybullet  # noqa\n", "engines-in-sim"),
+        ("snake_bullet/robot/unit.py", "snake_bullet.sim.config", "snake-bullet-layers"),
+        # An engine's module imported around the seam (sim.engines).
+        ("snake_bullet/cache/cost.py", "snake_bullet.sim.world", "pybullet-engine"),
+        ("snake_bullet/rollout.py", "snake_bullet.sim.friction", "pybullet-engine"),
+        ("snake_bullet/cache/store.py", "snake_bullet.sim.client", "pybullet-client"),
+        ("snake_bullet/backends.py", "snake_bullet.sim.mujoco_world", "mujoco-engine"),
+        ("snake_bullet/cache/memo.py", "snake_bullet.sim.reduced", "reduced-engine"),
+        # An engine's library imported around the seam.
+        ("snake_bullet/rollout.py", "pybullet", "pybullet-engine"),
+        ("training/learner/encoding.py", "pybullet", "pybullet-engine"),
+        ("snake_bullet/render/cameras.py", "pybullet_utils", "pybullet-engine"),
+        ("training/learner/policy.py", "mujoco", "mujoco-engine"),
+        ("snake_bullet/sim/reduced.py", "mujoco", "mujoco-engine"),
+        # numba outside the compiled kernels (the engines' and the learner's).
+        ("snake_bullet/cache/memo.py", "numba", "numba-kernels"),
+        ("training/learner/policy.py", "numba", "numba-kernels"),
     ],
 )
-def test_layer_contracts_catch_a_violation(tmp_path: Path, module: str, line: str, contract: str):
-    """Each planted import breaks the contract that names its rule."""
+def test_layer_contracts_catch_a_violation(
+    tmp_path: Path, module: str, imported: str, contract: str
+):
+    """Each planted import breaks exactly the contract that names its rule, and no other."""
     tree = _copy_packages(tmp_path)
     path = tree / module
-    assert _lint_imports(tree, "--contract", contract).returncode == 0
-    path.write_text(path.read_text() + line)
-    result = _lint_imports(tree, "--contract", contract)
-    assert result.returncode == 1, result.stdout + result.stderr
-    assert "1 broken" in result.stdout
+    assert set(_contract_verdicts(tree).values()) == {"KEPT"}
+    path.write_text(path.read_text() + f"import {imported}  # noqa\n")
+    verdicts = _contract_verdicts(tree)
+    assert {id_ for id_, verdict in verdicts.items() if verdict == "BROKEN"} == {contract}
 
 
 def test_package_list_names_every_package_folder():
