@@ -41,9 +41,9 @@ stage() {
             snake-bullet sweep --config $C "${common[@]/400000/2000000}" --past 15..16 --units 15 --goals body --out "$OUT/cap2m"
             snake-bullet sweep --config $C "${common[@]/400000/2000000}" --past 14..16 --units 15 --goals fixed --out "$OUT/cap2m" ;;
         report)
-            python -m training.study.matched "$OUT/study/results.csv" --replace "$OUT/n15_cap1m/results.csv" \
+            snake-bullet report matched "$OUT/study/results.csv" --replace "$OUT/n15_cap1m/results.csv" \
                 --replace "$OUT/cap2m/results.csv" --figures docs/figures
-            python -m training.study.matched "$OUT/study/results.csv" --compare "$OUT/pybullet/results.csv" ;;
+            snake-bullet report matched "$OUT/study/results.csv" --compare "$OUT/pybullet/results.csv" ;;
         *) echo "matched_study.sh: unknown stage '$1'" >&2; exit 2 ;;
     esac
     stamp "$1" "$t0" >&2

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from training.study.matched import cell_table, factor_table, main, t90_factors
+from training.cli import main
+from training.study.matched import cell_table, factor_table, t90_factors
 
 
 def _row(n: int, p: int, seed: int, t90: int | None, **extra: object) -> dict[str, object]:
@@ -61,7 +62,7 @@ def test_the_report_and_figures_from_a_results_file(tmp_path: Path, capsys) -> N
     rows += [_row(9, 8, 0, 9_000, goal="fixed")]
     path = tmp_path / "results.csv"
     path.write_text(results_csv(rows))
-    assert main([str(path), "--figures", str(tmp_path / "figs")]) == 0
+    assert main(["report", "matched", str(path), "--figures", str(tmp_path / "figs")]) == 0
     out = capsys.readouterr()
     assert "## Trials to 90%" in out.out and "| 11 | exact | body |" in out.out
     names = sorted(p.name for p in (tmp_path / "figs").iterdir())
@@ -72,7 +73,7 @@ def test_the_report_and_figures_from_a_results_file(tmp_path: Path, capsys) -> N
         "matched_fixed_threshold.png",
     ]
     assert all((tmp_path / "figs" / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
-    assert main([str(tmp_path / "missing.csv")]) == 2
+    assert main(["report", "matched", str(tmp_path / "missing.csv")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
 
 

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from training.cli import main
 from training.report.sweep_results import COLUMNS, results_csv
-from training.study.threshold import effects_markdown, main, paired_step, threshold_effects
+from training.study.threshold import effects_markdown, paired_step, threshold_effects
 
 NOISE = {0: 0.00, 1: 0.05, 2: -0.03}
 
@@ -52,8 +53,8 @@ def test_the_table_and_the_command(tmp_path: Path, capsys) -> None:
     assert "| 7 | paper | body | " in text
     path = tmp_path / "results.csv"
     path.write_text(results_csv(rows))
-    assert main([str(path)]) == 0
+    assert main(["report", "threshold", str(path)]) == 0
     assert capsys.readouterr().out == text
-    assert main([str(tmp_path / "missing.csv")]) == 2
+    assert main(["report", "threshold", str(tmp_path / "missing.csv")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no results.csv" in err

@@ -89,12 +89,25 @@ def test_an_initial_shape_does_not_transfer() -> None:
 def test_the_transfer_study_trains_once_and_compares_with_native(tmp_path, capsys) -> None:
     """Sources at N = 3 and 5 (one p for both), each rolled out on both bodies; a second
     call reuses the finished runs instead of training again."""
-    from training.study import transfer_study
+    from training.cli import main
 
     out, cache = tmp_path / "transfer", str(tmp_path / "cache")
-    argv = ["--units", "3,5", "--seeds", "1", "--trials", "20", "--episodes", "3", "--past", "4"]
+    argv = [
+        "report",
+        "transfer",
+        "--units",
+        "3,5",
+        "--seeds",
+        "1",
+        "--trials",
+        "20",
+        "--episodes",
+        "3",
+        "--past",
+        "4",
+    ]
     argv += ["--out", str(out), "--cache-dir", cache, "--jobs", "1"]
-    assert transfer_study.main(argv) == 0
+    assert main(argv) == 0
     first = json.loads((out / "transfer.json").read_text())
     assert sorted((r["trained_units"], r["units"]) for r in first) == [
         (3, 3),
@@ -108,9 +121,9 @@ def test_the_transfer_study_trains_once_and_compares_with_native(tmp_path, capsy
     table = capsys.readouterr().out
     assert "| 3 | 5 |" in table and "| 5 | 3 |" in table
     stamp = (out / "N5-p4-paper-s0" / "summary.json").stat().st_mtime_ns
-    assert transfer_study.main(argv) == 0
+    assert main(argv) == 0
     assert (out / "N5-p4-paper-s0" / "summary.json").stat().st_mtime_ns == stamp  # reused
     assert json.loads((out / "transfer.json").read_text()) == first  # seeded rollouts
     with pytest.raises(SystemExit) as usage:  # argparse: exit 2, one line
-        transfer_study.main(["--seeds", "0"])
+        main(["report", "transfer", "--seeds", "0"])
     assert usage.value.code == 2

@@ -26,6 +26,7 @@ COMMANDS = (
     "cache",
     "sweep",
     "baselines",
+    "report",
 )
 
 

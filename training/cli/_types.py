@@ -187,3 +187,18 @@ def with_engine(config: Any, engine: str | None) -> Any:
         config = config.replace(**{"physics.engine": engine})
     require_engine(config.physics.engine)
     return config
+
+
+def unit_counts(text: str) -> list[int]:
+    """A list of N values (``7,9,11`` or ``7..15``), each a :func:`unit_count`."""
+    values = int_range(text)
+    for value in values:
+        unit_count(str(value))
+    return values
+
+
+def step_count(text: str) -> int:
+    """Control steps of one rollout: 1 .. ``snake_bullet.propagation.MAX_STEPS``."""
+    from snake_bullet.propagation import MAX_STEPS
+
+    return _at_most(text, MAX_STEPS, "steps of one trial")

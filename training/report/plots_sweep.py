@@ -4,7 +4,7 @@ figure (success and greedy steps against p - (N - 1), every N on one axis).
 
 Every figure is drawn from the ``results.csv`` rows (plus, for learning curves,
 the cell records) and written through :func:`snake_bullet.storage.atomic_write_bytes`
-as a small PNG.  ``python -m training.report.plots_sweep DIR [--figures D] [--prefix P]``
+as a small PNG.  ``snake-bullet report plots-sweep DIR [--figures D] [--prefix P]``
 redraws them.
 """
 
@@ -13,7 +13,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -318,20 +317,3 @@ def _basic_figures(
         if curves is not None:
             written.append(curves)
     return written
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(description="Redraw the figures of a sweep directory.")
-    parser.add_argument("out", help="sweep directory (with results.csv and cells/)")
-    parser.add_argument("--figures", help="figure directory (default OUT/figures)")
-    parser.add_argument("--prefix", default="sweep_", help="file name prefix (default sweep_)")
-    args = parser.parse_args(argv)
-    for figure in plot_sweep(args.out, figures=args.figures, prefix=args.prefix):
-        print(figure)
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -91,21 +91,61 @@ def _parse(value: str) -> Any:
     return value
 
 
+#: The columns that hold text (every other one is a number or empty).
+TEXT_COLUMNS = ("greedy_outcome", "encoding", "goal", "budget", "settled")
+#: The columns that name a cell: integers, never empty.
+KEY_COLUMNS = ("units", "past", "seed")
+
+
 def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Rows of a ``results.csv`` with numbers parsed (empty → ``None``; the axes → "")."""
+    """Rows of a ``results.csv`` with numbers parsed (empty → ``None``; the axes → "").
+
+    A file that is not one (binary, truncated mid-row, a number column holding text) is
+    refused as :class:`CorruptFileError` naming the line, never a TypeError later."""
     source = Path(path)
     if not source.is_file():
         raise RunDirError(f"{source}: no results.csv (run the sweep first)")
-    with source.open(newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        missing = [c for c in BASE_COLUMNS if c not in (reader.fieldnames or ())]
-        if missing:
-            raise CorruptFileError(expected(f"{source} columns", ", ".join(COLUMNS), missing))
-        rows = [{k: _parse(v) for k, v in row.items()} for row in reader]
+    try:
+        with source.open(newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle)
+            missing = [c for c in BASE_COLUMNS if c not in (reader.fieldnames or ())]
+            if missing:
+                raise CorruptFileError(expected(f"{source} columns", ", ".join(COLUMNS), missing))
+            rows = [_checked_row(source, reader.line_num, row) for row in reader]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise CorruptFileError(f"{source}: not a results.csv ({exc})") from None
     for row in rows:
         for column in STUDY_COLUMNS + BUDGET_COLUMNS:
             row.setdefault(column, None)
         row["encoding"], row["goal"] = row["encoding"] or "", row["goal"] or ""
+    return rows
+
+
+def _checked_row(source: Path, line: int, raw: dict[str | None, Any]) -> dict[str, Any]:
+    """One parsed row, or a refusal naming its line (DictReader pads a short row with
+    ``None`` and files a long one's extra fields under ``None``)."""
+    if None in raw or None in raw.values():
+        raise CorruptFileError(
+            f"{source}: line {line} has {len([v for v in raw.values() if v is not None])} "
+            f"fields, not the header's {len(raw) - (None in raw)} (a truncated file?)"
+        )
+    row = {str(k): _parse(v) for k, v in raw.items()}
+    for column, value in row.items():
+        wrong = (
+            not isinstance(value, int)
+            if column in KEY_COLUMNS
+            else column in COLUMNS and column not in TEXT_COLUMNS and isinstance(value, str)
+        )
+        if wrong:
+            raise CorruptFileError(expected(f"{source} line {line}, {column}", "a number", value))
+    return row
+
+
+def read_cells(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """:func:`read_results`, refusing a file with no cell (a report of nothing)."""
+    rows = read_results(path)
+    if not rows:
+        raise RunDirError(f"{path}: no cells in this results.csv")
     return rows
 
 

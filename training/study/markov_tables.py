@@ -1,11 +1,10 @@
 """The aliasing tables of docs/markov_tables.md, from :func:`training.study.markov.markov_check`.
 
-Regenerate with ``PYTHONPATH=. python -m training.study.markov_tables > docs/markov_tables.md``.
+Regenerate with ``snake-bullet report markov-tables > docs/markov_tables.md``.
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 
 from training.study.markov import DEFAULT_SAMPLES, TABLE_MAX_UNITS, markov_check
@@ -28,12 +27,12 @@ def _table(title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: obj
 
 
 def tables_markdown() -> str:
-    """The aliasing tables in docs/markov_tables.md (``python -m training.study.markov_tables``)."""
+    """The aliasing tables in docs/markov_tables.md (``snake-bullet report markov-tables``)."""
     units, pasts = range(2, TABLE_MAX_UNITS + 1), range(TABLE_MAX_UNITS + 2)
     out = [
         "# Markov (aliasing) check tables",
         "",
-        "Regenerate: `PYTHONPATH=. python -m training.study.markov_tables > docs/markov_tables.md`",
+        "Regenerate: `snake-bullet report markov-tables > docs/markov_tables.md`",
         "",
         f"N = 2..{TABLE_MAX_UNITS}, P = 0..max(10, N + 1).",
         "Cells: `aliased_observations/observations`.  An observation is (head-angle",
@@ -60,7 +59,3 @@ def tables_markdown() -> str:
         initial="random",
     )
     return "\n".join(out)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.stdout.write(tables_markdown())

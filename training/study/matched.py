@@ -13,10 +13,10 @@ three markdown tables for docs/results.md:
   unlike its neighbours;
 * the paired success steps around the threshold (:mod:`training.study.threshold`).
 
-    python -m training.study.matched runs/matched/study/results.csv [--figures DIR]
-    python -m training.study.matched runs/matched/study/results.csv \
+    snake-bullet report matched runs/matched/study/results.csv [--figures DIR]
+    snake-bullet report matched runs/matched/study/results.csv \
         --compare runs/matched/pybullet/results.csv      # the engine check
-    python -m training.study.matched runs/matched/study/results.csv \
+    snake-bullet report matched runs/matched/study/results.csv \
         --replace runs/matched/n15_cap1m/results.csv     # N = 15, p = 14..15 at a higher cap
 
 The engine check pairs the cells both sweeps ran, seed by seed.
@@ -24,16 +24,13 @@ The engine check pairs the cells both sweeps ran, seed by seed.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from snake_bullet.errors import SnakeBulletError
-from training.report.sweep_results import mean_interval, read_results
+from training.report.sweep_results import mean_interval
 from training.study.threshold import effects_markdown
 
 Group = tuple[int, str, str]
@@ -189,47 +186,3 @@ def report(rows: Sequence[dict[str, Any]]) -> str:
             effects_markdown(rows),
         ]
     )
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results", help="a plateau sweep's results.csv")
-    parser.add_argument("--figures", help="also draw the study's figures into this directory")
-    parser.add_argument("--prefix", default="matched_", help="figure file name prefix")
-    parser.add_argument(
-        "--replace",
-        action="append",
-        default=[],
-        help="another results.csv whose (N, p, encoding, goal) groups replace this one's "
-        "(e.g. the same cells rerun with a higher cap)",
-    )
-    parser.add_argument(
-        "--compare",
-        help="another engine's results.csv: print only the table of the cells both ran",
-    )
-    args = parser.parse_args(argv)
-    try:
-        rows = read_results(args.results)
-        for path in args.replace:
-            rows = replace_groups(rows, read_results(path))
-        other = read_results(args.compare) if args.compare else None
-    except SnakeBulletError as exc:
-        print(f"matched: {exc}", file=sys.stderr)
-        return 2
-    if not rows:
-        print(f"matched: {args.results!r} has no cells", file=sys.stderr)
-        return 2
-    if other is not None:
-        print(engine_table(rows, other), end="")
-        return 0
-    print(report(rows), end="")
-    if args.figures:
-        from training.report.plots_matched import plot_matched
-
-        for path in plot_matched(rows, args.figures, args.prefix):
-            print(f"figure: {path}", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -6,15 +6,13 @@ that keeps the paper's bearing and its distance in body lengths at N = 9
 module measures the numbers that rule is justified by, with the full PyBullet
 backend on short rollouts (no primitive cache needed, so any N): the speed of
 centred triangle head waves of every amplitude from the straight start, and how
-many steps the best of them needs for each goal.  ``python -m training.study.task_family``
+many steps the best of them needs for each goal.  ``snake-bullet report task-family``
 prints the table of docs/results.md#a-task-family-fair-across-n.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -96,20 +94,3 @@ def family_markdown(rows: Sequence[dict[str, Any]]) -> str:
             f"{r['body_goal_steps']:.0f} / {r['cap']} |"
         )
     return "\n".join(lines) + "\n"
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", default="7,9,11,13,15", help="N values, e.g. 7,9,11")
-    parser.add_argument("--steps", type=int, default=80, help="steps per rollout")
-    args = parser.parse_args(argv)
-    units = [int(u) for u in args.units.split(",")]
-    rows = family_rows(units, args.steps)
-    sys.stdout.write(family_markdown(rows))
-    for r in rows:
-        print(f"N={r['units']}: {r['speeds']} ({r['wall_s']} s)", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -11,20 +11,17 @@ from its neighbours.  The same is done for the greedy policy's success (0/1 per
 seed) and for the gap between the regimes: each seed's mean over the grid's p ≥ N − 1
 minus its mean over p < N − 1.
 
-    python -m training.study.threshold runs/study/results.csv
+    snake-bullet report threshold runs/study/results.csv
 
 prints the table of docs/results.md#the-answer.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from snake_bullet.errors import SnakeBulletError
-from training.report.sweep_results import mean_interval, read_results
+from training.report.sweep_results import mean_interval
 
 Key = tuple[int, str, str]
 
@@ -109,23 +106,3 @@ def effects_markdown(rows: Sequence[dict[str, Any]]) -> str:
             f"{_pp(e['greedy_into'])} | {_pp(e['greedy_gap'])} |"
         )
     return "\n".join(lines) + "\n"
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results", help="a sweep's results.csv")
-    args = parser.parse_args(argv)
-    try:
-        rows = read_results(args.results)
-    except SnakeBulletError as exc:
-        print(f"threshold: {exc}", file=sys.stderr)
-        return 2
-    if not rows:
-        print(f"threshold: {args.results!r} has no cells", file=sys.stderr)
-        return 2
-    print(effects_markdown(rows), end="")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -13,7 +13,7 @@ native policy of the target body: the run trained at M with the same encoding an
 p.  Runs are kept in ``--out`` and reused, so a second call only evaluates (and a
 killed one resumes).
 
-    python -m training.study.transfer_study [--units 7,9,11,13,15] [--past 6] [--encoding paper]
+    snake-bullet report transfer [--units 7,9,11,13,15] [--past 6] [--encoding paper]
         [--seeds 3] [--out runs/transfer] [--engine reduced]
 
 prints the transfer table of docs/results.md and writes ``OUT/transfer.json``.
@@ -21,17 +21,14 @@ prints the transfer table of docs/results.md and writes ``OUT/transfer.json``.
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from snake_bullet.sim.config import ENGINES
 from snake_bullet.storage import atomic_write_text
 from training.learner.config import TrainConfig, load_config
-from training.study.axes import ENCODINGS, apply_axes
+from training.study.axes import apply_axes
 
 OFFSETS = (-2, 2, 4)
 DEFAULT_ENGINE = "pybullet"
@@ -176,60 +173,3 @@ def _summaries(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
             }
         )
     return rows
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise ValueError(text)
-    return value
-
-
-def _units(text: str) -> list[int]:
-    return [_positive(part) for part in text.split(",")]
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=_units, default=[7, 9, 11, 13, 15])
-    parser.add_argument(
-        "--past", type=int, default=PAST, help="memory p of every run (default %(default)s)"
-    )
-    parser.add_argument("--encoding", choices=ENCODINGS, default=ENCODING)
-    parser.add_argument("--seeds", type=_positive, default=3)
-    parser.add_argument("--trials", type=_positive, default=20_000)
-    parser.add_argument("--episodes", type=_positive, default=100)
-    parser.add_argument("--out", type=Path, default=Path("runs/transfer"))
-    parser.add_argument("--cache-dir", default=None)
-    parser.add_argument("--jobs", type=_positive, default=None)
-    parser.add_argument(
-        "--engine",
-        choices=ENGINES,
-        default=DEFAULT_ENGINE,
-        help="physics engine of every run (reduced for long bodies; docs/physics.md#engines)",
-    )
-    args = parser.parse_args(argv)
-    from snake_bullet.errors import SnakeBulletError
-
-    try:
-        records = study(
-            args.units,
-            args.seeds,
-            args.trials,
-            args.episodes,
-            args.out,
-            args.cache_dir,
-            args.jobs,
-            args.past,
-            args.encoding,
-            args.engine,
-        )
-    except SnakeBulletError as exc:
-        print(f"transfer_study: {exc}", file=sys.stderr)
-        return 2
-    print(table(records))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,24 @@
+"""``snake-bullet report threshold RESULTS.csv``: the paired effects into p = N − 1."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def add_parser(verbs: Any) -> None:
+    p = verbs.add_parser(
+        "threshold",
+        help="paired effects of p around N - 1 from a sweep's results.csv",
+        description="The table of docs/results.md#the-answer (training/study/threshold.py).",
+    )
+    p.add_argument("results", help="a sweep's results.csv")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from training.report.sweep_results import read_cells
+    from training.study.threshold import effects_markdown
+
+    print(effects_markdown(read_cells(args.results)), end="")
+    return 0
