@@ -32,12 +32,15 @@ import os
 import statistics
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 
 from snake_bullet.cache.primitive import simulate_primitive
 from snake_bullet.fidelity import random_in_limit_actions
@@ -46,6 +49,7 @@ from snake_bullet.propagation import ShapeGraph
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import make_world, require_engine
 from snake_bullet.storage import atomic_write_text
+from training.cli._types import positive_int, unit_counts
 
 ACTIONS, LIMIT, COAST = (-5, 5), 25, 0.1
 #: Each run's physics, by name: an engine at a rate, and PyBullet's converged reference.
@@ -196,17 +200,28 @@ def speed(units_list: list[int], engines: list[str], count: int = 10) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", default="9,15", help="comma-separated N")
-    parser.add_argument("--pairs", type=int, default=200)
-    parser.add_argument("--runs", default=",".join(DEFAULT_RUNS) + ",pybullet-converged")
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument(
+        "--units", type=_cli.text_of(unit_counts), default="9,15", help="comma-separated N"
+    )
+    parser.add_argument("--pairs", type=positive_int, default=200)
+    parser.add_argument(
+        "--runs",
+        type=_cli.text_of(_cli.name_list(sorted(RUNS), "runs")),
+        default=",".join(DEFAULT_RUNS) + ",pybullet-converged",
+    )
     parser.add_argument("--reference", default="pybullet-converged", choices=sorted(RUNS))
     parser.add_argument("--out", type=Path, default=Path("runs/engines"))
     parser.add_argument("--report", type=Path, help="only print the tables of this folder")
     parser.add_argument("--speed", action="store_true", help="the speed table for N = 5..31")
-    parser.add_argument("--speed-engines", default="pybullet,mujoco,reduced")
-    args = parser.parse_args(argv)
+    parser.add_argument(
+        "--speed-engines", type=_cli.text_of(_cli.engine_list), default="pybullet,mujoco,reduced"
+    )
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     if args.speed:
         units = [5, 9, 13, 15, 17, 21, 25, 31]
         print(speed(units, args.speed_engines.split(",")))
@@ -222,6 +237,10 @@ def main(argv: list[str] | None = None) -> int:
             record = run(n, names, args.pairs, folder)
         print(report(record, args.reference))
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
 
 
 if __name__ == "__main__":

@@ -26,14 +26,17 @@ from __future__ import annotations
 import argparse
 import copy
 import os
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import gymnasium
 import numpy as np
 
 import snake_bullet  # noqa: F401  (registers the envs)
+from training.cli._types import directory, nonnegative_int, positive_int, unit_count
 
 ENV_ID = "SnakeBullet/Reach-v0"
 
@@ -145,15 +148,22 @@ def dummy_vec(
             env.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
-    parser.add_argument("--units", type=int, default=9)
-    parser.add_argument("--steps", type=int, default=20_000, help="timed env steps per row")
-    parser.add_argument("--envs", type=int, default=8, help="envs of the vector rows")
-    parser.add_argument("--warmup", type=int, default=4_000, help="untimed steps first")
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--cache-dir", help="primitive cache (default: the user cache)")
-    args = parser.parse_args(argv)
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, default=9)
+    parser.add_argument(
+        "--steps", type=positive_int, default=20_000, help="timed env steps per row"
+    )
+    parser.add_argument("--envs", type=positive_int, default=8, help="envs of the vector rows")
+    parser.add_argument("--warmup", type=nonnegative_int, default=4_000, help="untimed steps first")
+    parser.add_argument("--repeats", type=positive_int, default=3)
+    parser.add_argument(
+        "--cache-dir", type=directory, help="primitive cache (default: the user cache)"
+    )
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
 
     load_before = os.getloadavg()
     reference = reference_seconds()
@@ -192,5 +202,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

@@ -19,9 +19,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 import time
+from collections.abc import Sequence
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import numpy as np
 
 from snake_bullet.backends import CachedBackend
@@ -31,6 +34,7 @@ from snake_bullet.fidelity import composition_error, full_head_poses, random_in_
 from snake_bullet.propagation import ShapeGraph
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
+from training.cli._types import positive_int, unit_count
 
 START = (0.0, 0.0, math.pi)
 
@@ -62,12 +66,15 @@ def compare(
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=int, nargs="+", default=[11, 13, 15])
-    parser.add_argument("--steps", type=int, default=100)
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, nargs="+", default=[11, 13, 15])
+    parser.add_argument("--steps", type=positive_int, default=100)
     parser.add_argument("--fixed-iterations", action="store_true")
-    args = parser.parse_args()
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     physics, validity = PhysicsConfig(), DEFAULT_VALIDITY
     if args.fixed_iterations:
         physics = PhysicsConfig(solver_iterations_per_unit=0)
@@ -89,5 +96,9 @@ def main() -> None:
         )
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

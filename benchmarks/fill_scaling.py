@@ -37,14 +37,24 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import _cli  # noqa: E402  (benchmarks/_cli.py: the one argparse and error shell)
+
 from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive  # noqa: E402
 from snake_bullet.propagation import ShapeGraph, reachable_pair_count  # noqa: E402
 from snake_bullet.sim.config import PhysicsConfig  # noqa: E402
+from training.cli._types import (  # noqa: E402
+    nonnegative_int,
+    positive_float,
+    trial_count,
+    unit_counts,
+    worker_count,
+)
 from training.learner.config import load_config  # noqa: E402
 
 #: The coast every primitive is simulated with (part of its validity check).
@@ -207,21 +217,28 @@ def reached_couples(backend: object) -> set:
     return couples
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--parts", default="cold,scaling")
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument(
+        "--parts",
+        type=_cli.text_of(_cli.name_list(("cold", "scaling"), "parts")),
+        default="cold,scaling",
+    )
     parser.add_argument("--baseline", type=Path, help="checkout of the code before on-demand")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--units", default="5,7,9,11,13,15")
-    parser.add_argument("--trials", type=int, default=20_000)
-    parser.add_argument("--budget", type=float, default=1800.0)
+    parser.add_argument("--jobs", type=worker_count, default=os.cpu_count() or 1)
+    parser.add_argument("--units", type=_cli.text_of(unit_counts), default="5,7,9,11,13,15")
+    parser.add_argument("--trials", type=trial_count, default=20_000)
+    parser.add_argument("--budget", type=positive_float, default=1800.0)
     parser.add_argument("--cache-dir", type=Path, help="fill (and keep) this cache folder")
     parser.add_argument(
         "--iterations-per-unit",
-        type=int,
+        type=nonnegative_int,
         help="scaling runs with this physics.solver_iterations_per_unit (default: the default)",
     )
-    args = parser.parse_args()
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     physics = {}
     if args.iterations_per_unit is not None:
         physics["solver_iterations_per_unit"] = args.iterations_per_unit
@@ -235,5 +252,9 @@ def main() -> None:
     print(f"load average at end: {os.getloadavg()}")
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

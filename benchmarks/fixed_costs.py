@@ -14,21 +14,29 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
+
+from training.cli._types import directory, positive_int
 from training.learner.config import load_config
 from training.learner.trainer import Trainer
 from training.run import CHECKPOINT, Run
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
     parser.add_argument("run_dir")
-    parser.add_argument("--repeats", type=int, default=10)
-    parser.add_argument("--cache-dir", default=None)
-    args = parser.parse_args()
+    parser.add_argument("--repeats", type=positive_int, default=10)
+    parser.add_argument("--cache-dir", type=directory, default=None)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     source = Path(args.run_dir)
     config = load_config(source / "config.toml")
     scratch = Path(tempfile.mkdtemp(prefix="sb-fixed-"))
@@ -56,5 +64,9 @@ def main() -> None:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -14,10 +14,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
+from collections.abc import Sequence
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import numpy as np
 from numba import njit
 
+from training.cli._types import nonnegative_int, positive_int
 from training.learner.kernel import _hypot
 
 
@@ -47,11 +51,14 @@ def _mixed(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=10_000_000)
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--n", type=positive_int, default=10_000_000)
+    parser.add_argument("--seed", type=nonnegative_int, default=0)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     rng = np.random.default_rng(args.seed)
     sets = {
         "goal offsets, uniform in ±20 m": (
@@ -69,5 +76,9 @@ def main() -> None:
         print(f"| {label} | {a.size:,} | {port:,} | {libm:,} ({100 * libm / a.size:.2f}%) |")
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

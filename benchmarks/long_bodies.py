@@ -24,14 +24,17 @@ import os
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
+
 from snake_bullet.cache.primitive import simulate_primitive
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import make_world
-from training.cli import main
+from training.cli import main as cli_main
 
 PARTS = {
     "fill15": ["cache", "fill", "--units", "15", "--engine", "reduced"],
@@ -59,7 +62,7 @@ def run_part(name: str, folder: Path) -> dict[str, float | str]:
     if argv[0] == "train":
         argv += ["--out", str(folder / name)]
     start = time.perf_counter()
-    code = main(argv)
+    code = cli_main(argv)
     wall = time.perf_counter() - start
     if code != 0:
         raise SystemExit(f"{name}: {' '.join(argv)} exited {code}")
@@ -72,10 +75,15 @@ def run_part(name: str, folder: Path) -> dict[str, float | str]:
     return row
 
 
-def main_(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--parts", default=",".join(PARTS))
-    args = parser.parse_args(argv)
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument(
+        "--parts", type=_cli.text_of(_cli.name_list(tuple(PARTS), "parts")), default=",".join(PARTS)
+    )
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     print("| part | wall s | ref ms | wall / ref ms | load | success, last 10% |")
     print("|---|---|---|---|---|---|")
     for name in args.parts.split(","):
@@ -90,5 +98,9 @@ def main_(argv: list[str] | None = None) -> int:
     return 0
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    sys.exit(main_())
+    sys.exit(main())

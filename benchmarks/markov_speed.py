@@ -14,11 +14,14 @@ P = 14 from random starts took about a minute.  CPU seconds of this process, bes
 from __future__ import annotations
 
 import argparse
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import numpy as np
 
+from training.cli._types import positive_int
 from training.study.markov import _count_numpy, _count_python, _starts
 
 
@@ -31,10 +34,13 @@ def _best(run: Callable[[], object], repeats: int) -> float:
     return min(times)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=2)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--repeats", type=positive_int, default=2)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     ref = _starts(9, "random", np.random.default_rng(0), 64, 25)
     fast = _best(lambda: _count_numpy(ref, 8, 10), args.repeats)
     slow = _best(lambda: _count_python(ref, 8, 10), args.repeats)
@@ -52,5 +58,9 @@ def main() -> None:
             )
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -16,7 +16,11 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import sys
 import time
+from collections.abc import Sequence
+
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 
 from snake_bullet.cache.primitive import (
     COLUMNS,
@@ -28,6 +32,7 @@ from snake_bullet.cache.primitive import (
     simulate_primitive,
 )
 from snake_bullet.propagation import ShapeGraph, reachable_pairs
+from training.cli._types import unit_count, worker_count
 
 _WORLD: dict[str, object] = {}
 
@@ -48,11 +53,14 @@ def _difference(key: Key) -> list[float]:
     return [*differences, abs(simulated[1]), drift, turn]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=int, default=9)
-    parser.add_argument("--jobs", type=int, default=2)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, default=9)
+    parser.add_argument("--jobs", type=worker_count, default=2)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     pairs = reachable_pairs(ShapeGraph((0,) * args.units, (-5, 5), 25))
     couples = canonical_pairs(pairs)
     started = time.perf_counter()
@@ -75,5 +83,9 @@ def main() -> None:
     )
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -28,8 +28,11 @@ import math
 import statistics
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
+
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 
 from snake_bullet.rollout import (
     DEFAULT_YAWS,
@@ -41,6 +44,7 @@ from snake_bullet.rollout import (
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.world import World
 from snake_bullet.storage import atomic_write_text
+from training.cli._types import positive_int, unit_count, writable_file
 
 HZ = (120.0, 240.0, 480.0, 960.0)
 ITERATIONS = (10, 20, 50)
@@ -466,18 +470,23 @@ def report(results: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=int, default=9)
-    parser.add_argument("--steps", type=int, default=40)
-    parser.add_argument("--json", help="also write the raw results to this JSON file")
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, default=9)
+    parser.add_argument("--steps", type=positive_int, default=40)
+    parser.add_argument(
+        "--json", type=writable_file, help="also write the raw results to this JSON file"
+    )
     parser.add_argument(
         "--only",
         choices=PARTS,
         action="append",
         help="run only these parts (repeatable)",
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     parts = args.only or list(PARTS)
     actions = bouncing_gait(args.steps)
     started = time.perf_counter()
@@ -498,6 +507,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         atomic_write_text(args.json, json.dumps(results, indent=1) + "\n")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
 
 
 if __name__ == "__main__":

@@ -43,8 +43,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import gymnasium
 import numpy as np
+
+from snake_bullet.errors import ConfigError
+from training.cli._types import directory, int_range, positive_int, trial_count, unit_counts
 
 #: One line for a missing extra; the script exits 2 after it.
 MISSING_SB3 = (
@@ -352,8 +356,7 @@ def require_sb3() -> None:
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
-        print(MISSING_SB3, file=sys.stderr)
-        raise SystemExit(2) from None
+        raise ConfigError(MISSING_SB3) from None
 
 
 def run_ppo(
@@ -686,66 +689,56 @@ def markdown(results: list[dict[str, Any]], columns: Sequence[Column]) -> str:
 
 
 # -- command line -------------------------------------------------------------------------
-def parse_list(text: str, kind: Callable[[str], Any]) -> list[Any]:
-    try:
-        return [kind(part) for part in text.split(",") if part]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}") from None
+def _seed_list(text: str) -> list[int]:
+    values = int_range(text)
+    if any(seed < 0 for seed in values):
+        raise argparse.ArgumentTypeError(f"expected seeds >= 0, got {text!r}")
+    return values
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", type=Path, required=True, help="study directory")
-    parser.add_argument("--units", type=lambda t: parse_list(t, int), default=[9])
+    from snake_bullet.sim.config import ENGINES
+
+    known = ("paper", "random", "untrained", *VARIANTS)
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--out", type=directory, required=True, help="study directory")
+    parser.add_argument("--units", type=unit_counts, default=[9])
     parser.add_argument(
         "--variants",
-        type=lambda t: parse_list(t, str),
+        type=_cli.name_list(known, "variants"),
         default=["paper", "random", "default"],
         help=f"paper, random, untrained (PPO's initial policy) and PPO variants: "
         f"{', '.join(VARIANTS)}",
     )
-    parser.add_argument("--obs-modes", type=lambda t: parse_list(t, str), default=["paper"])
-    parser.add_argument("--seeds", type=lambda t: parse_list(t, int), default=[0])
-    parser.add_argument("--steps", type=int, default=200_000, help="PPO agent steps per run")
-    parser.add_argument("--paper-trials", type=int, default=20_000)
-    parser.add_argument("--random-episodes", type=int, default=5_000)
-    parser.add_argument("--engine", default=None, help="default: pybullet to N=11, else reduced")
-    parser.add_argument("--cache-dir", default=None)
-    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument(
+        "--obs-modes", type=_cli.name_list(("paper", "continuous"), "modes"), default=["paper"]
+    )
+    parser.add_argument("--seeds", type=_seed_list, default=[0])
+    parser.add_argument("--steps", type=positive_int, default=200_000, help="PPO steps per run")
+    parser.add_argument("--paper-trials", type=trial_count, default=20_000)
+    parser.add_argument("--random-episodes", type=trial_count, default=5_000)
+    parser.add_argument(
+        "--engine", choices=ENGINES, default=None, help="default: pybullet to N=11, else reduced"
+    )
+    parser.add_argument("--cache-dir", type=directory, default=None)
+    parser.add_argument("--threads", type=positive_int, default=1, help="torch threads")
     parser.add_argument("--tag", default="", help="suffix of the run names (a second budget)")
     parser.add_argument("--report-only", action="store_true", help="table and figure only")
     return parser
 
 
-def check_args(args: argparse.Namespace) -> str | None:
-    """The first bad argument as one line, or ``None``."""
-    known = {"paper", "random", "untrained", *VARIANTS}
-    bad = [v for v in args.variants if v not in known]
-    if bad:
-        return f"--variants: expected some of {sorted(known)}, got {bad}"
-    modes = [m for m in args.obs_modes if m not in ("paper", "continuous")]
-    if modes:
-        return f"--obs-modes: expected paper and/or continuous, got {modes}"
-    if args.steps < 1 or args.paper_trials < 1 or args.random_episodes < 1:
-        return "--steps, --paper-trials and --random-episodes: expected integers >= 1"
-    if any(n < 1 for n in args.units):
-        return f"--units: expected integers >= 1, got {args.units}"
-    return None
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    problem = check_args(args)
-    if problem:
-        print(problem, file=sys.stderr)
-        return 2
+    return _cli.main(build_parser(), _body, argv)
+
+
+def _body(args: argparse.Namespace) -> int:
     if not args.report_only and any(v in (*VARIANTS, "untrained") for v in args.variants):
         require_sb3()
         import torch
 
         torch.set_num_threads(args.threads)
-    args.out.mkdir(parents=True, exist_ok=True)
+    args.out = Path(args.out)
+    args.out.mkdir(parents=True, exist_ok=True)  # resumable: a finished run is skipped
     if not args.report_only:
         for n in args.units:
             engine = args.engine or default_engine(n)

@@ -21,13 +21,17 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from collections.abc import Sequence
 from typing import Any
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 from validity import reference_ms, sample_pairs
 
 from snake_bullet.cache.primitive import DEFAULT_VALIDITY, simulate_primitive
 from snake_bullet.sim.world import World
+from training.cli._types import positive_int, unit_count
 
 PHASES = ("settle", "move", "hold", "coast")
 
@@ -84,11 +88,14 @@ def measure(units: int, sample: int) -> dict[str, Any]:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=int, nargs="+", default=[9, 13, 15])
-    parser.add_argument("--sample", type=int, default=20)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, nargs="+", default=[9, 13, 15])
+    parser.add_argument("--sample", type=positive_int, default=20)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     before = reference_ms()
     head = "| N | iterations granted | " + " | ".join(f"{p} ms (it/substep)" for p in PHASES)
     head += " | other ms | total ms | total / ref |"
@@ -106,5 +113,9 @@ def main() -> None:
           f"before, {after:.2f} after")  # fmt: skip
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -24,7 +24,11 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
+
+from training.cli._types import config_file, directory, trial_count, unit_counts
 from training.learner.config import load_config
 from training.learner.encoding import StateEncoder
 from training.learner.trainer import Trainer
@@ -100,16 +104,26 @@ def _peak(spec: str, trials: int, args: argparse.Namespace) -> tuple[dict, int]:
     return json.loads(out.strip().splitlines()[-1]), usage.ru_maxrss * 1024
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", default="3,5,7,9")
-    parser.add_argument("--past", default="8,12,16")
-    parser.add_argument("--trials", type=int, default=10000)
-    parser.add_argument("--cache-dir", default=None)
-    parser.add_argument("--config", default="training/configs/paper.toml")
-    parser.add_argument("--cells", default=None, help="N:p[:engine],... in fresh processes")
-    parser.add_argument("--one", default=None, help=argparse.SUPPRESS)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=_cli.text_of(unit_counts), default="3,5,7,9")
+    parser.add_argument("--past", type=_cli.text_of(_cli.past_list), default="8,12,16")
+    parser.add_argument("--trials", type=trial_count, default=10000)
+    parser.add_argument("--cache-dir", type=directory, default=None)
+    parser.add_argument("--config", type=config_file, default="training/configs/paper.toml")
+    parser.add_argument(
+        "--cells",
+        type=_cli.text_of(_cli.cell_list),
+        default=None,
+        help="N:p[:engine],... in fresh processes",
+    )
+    parser.add_argument(
+        "--one", type=_cli.text_of(_cli.cell_list), default=None, help=argparse.SUPPRESS
+    )
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     if args.one:
         return _one_cell(args)
     if args.cells:
@@ -146,5 +160,9 @@ def main() -> None:
         print(f"| {p} | {dense / 2**20:,.1f} MiB | " + " | ".join(cells) + " |")
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -20,12 +20,15 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
+
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 
 from snake_bullet.rollout import bouncing_gait, plan_targets
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.world import World
+from training.cli._types import positive_float, positive_int, unit_count
 
 Mode = tuple[Callable[[], None], Callable[[], int]]  # (untimed setup, timed run)
 
@@ -103,20 +106,25 @@ def measure(units: int, physics: PhysicsConfig, steps: int, repeats: int) -> dic
         native.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=int, default=9)
-    parser.add_argument("--hz", type=float, default=PhysicsConfig.hz)
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, default=9)
+    parser.add_argument("--hz", type=positive_float, default=PhysicsConfig.hz)
     parser.add_argument(
         "--iterations",
-        type=int,
+        type=positive_int,
         nargs="+",
         default=[PhysicsConfig.solver_iterations],
         help="solver iteration counts to compare (one table row block each)",
     )
-    parser.add_argument("--steps", type=int, default=20, help="control steps per timed run")
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args(argv)
+    parser.add_argument(
+        "--steps", type=positive_int, default=20, help="control steps per timed run"
+    )
+    parser.add_argument("--repeats", type=positive_int, default=5)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     print(
         f"N = {args.units}, {args.hz:g} Hz, {args.steps} control steps per run, "
         f"best of {args.repeats}"
@@ -132,6 +140,10 @@ def main(argv: list[str] | None = None) -> int:
                 f"{rates[mode] / rates['bare']:.2f} | {rates[mode] / rates['bare+servo']:.2f} |"
             )
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
 
 
 if __name__ == "__main__":

@@ -34,10 +34,13 @@ import sys
 import tempfile
 import time
 from bisect import bisect_right
+from collections.abc import Sequence
 from typing import Any
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import numpy as np
 
+from training.cli._types import config_file, directory, positive_int, trial_count, worker_count
 from training.learner.config import TrainConfig, load_config
 from training.learner.encoding import bin_index, goal_observation
 from training.learner.task import PENALTY_DIRECTION, PENALTY_JOINT, SUCCESS, TIMEOUT
@@ -397,20 +400,27 @@ def backends_mode(args: argparse.Namespace) -> None:
     print(f"full vs cached on the first {len(pairs)} trials: {verdict}")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
     parser.add_argument("mode", choices=("loop", "process", "backends"))
-    parser.add_argument("--config", default=PAPER)
-    parser.add_argument("--trials", type=int, default=20000)
-    parser.add_argument("--check-trials", type=int, default=2000)
-    parser.add_argument("--full-trials", type=int, default=200)
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--cache-dir", default=None)
-    parser.add_argument("--reference-tree", default=None)
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+    parser.add_argument("--config", type=config_file, default=PAPER)
+    parser.add_argument("--trials", type=trial_count, default=20000)
+    parser.add_argument("--check-trials", type=trial_count, default=2000)
+    parser.add_argument("--full-trials", type=trial_count, default=200)
+    parser.add_argument("--jobs", type=worker_count, default=os.cpu_count() or 1)
+    parser.add_argument("--cache-dir", type=directory, default=None)
+    parser.add_argument("--reference-tree", type=directory, default=None)
+    parser.add_argument("--repeats", type=positive_int, default=3)
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     {"loop": loop_mode, "process": process_mode, "backends": backends_mode}[args.mode](args)
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -26,8 +26,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
 import time
+from collections.abc import Sequence
 
+import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import numpy as np
 
 from snake_bullet.cache.primitive import DEFAULT_VALIDITY, Key, canonical_pair, simulate_primitive
@@ -36,6 +39,7 @@ from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.rollout import bouncing_gait, plan_targets
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.world import World
+from training.cli._types import nonnegative_int, positive_int, unit_count
 
 ACTIONS, LIMIT = (-5, 5), 25
 
@@ -85,18 +89,21 @@ def reference_ms() -> float:
         return 1000 * (time.process_time() - started) / len(plan)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--units", type=int, nargs="+", default=list(range(2, 16)))
-    parser.add_argument("--sample", type=int, default=120)
-    parser.add_argument("--all-up-to", type=int, default=5)
+def build_parser() -> argparse.ArgumentParser:
+    parser = _cli.parser(__doc__, __file__)
+    parser.add_argument("--units", type=unit_count, nargs="+", default=list(range(2, 16)))
+    parser.add_argument("--sample", type=positive_int, default=120)
+    parser.add_argument("--all-up-to", type=nonnegative_int, default=5)
     parser.add_argument("--fixed-iterations", action="store_true")
     parser.add_argument(
         "--iterations-per-unit",
-        type=int,
+        type=nonnegative_int,
         help="solver_iterations_per_unit to check instead of the default (a cheaper rule?)",
     )
-    args = parser.parse_args()
+    return parser
+
+
+def _body(args: argparse.Namespace) -> int | None:
     physics = PhysicsConfig()
     if args.iterations_per_unit is not None:
         physics = dataclasses.replace(physics, solver_iterations_per_unit=args.iterations_per_unit)
@@ -143,5 +150,9 @@ def main() -> None:
     )
 
 
+def main(argv: Sequence[str] | None = None) -> int:
+    return _cli.main(build_parser(), _body, argv)
+
+
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -7,12 +7,17 @@ import os
 import select
 import shutil
 import subprocess
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 
 from snake_bullet.robot.unit import UnitSpec, default_unit_path
+
+# The benchmark scripts import their shared shell as ``_cli`` (benchmarks/_cli.py), as they
+# do when run as ``python benchmarks/NAME.py``; tests load the scripts by path.
+sys.path.append(str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -137,6 +137,7 @@ def test_steps_to_counts_full_windows_only():
 def test_without_stable_baselines3_one_line_and_exit_2(tmp_path):
     """The script names the extra in one line, exits 2, and prints no traceback."""
     hide = "import sys; sys.modules['stable_baselines3'] = None"  # import then fails
+    hide += "; sys.path.insert(0, 'benchmarks')"  # as `python benchmarks/ppo_baseline.py` has it
     run = f"{hide}; import runpy; runpy.run_path({str(SCRIPT)!r}, run_name='__main__')"
     proc = subprocess.run(
         [sys.executable, "-c", run, "--out", str(tmp_path), "--variants", "default"],

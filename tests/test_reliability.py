@@ -1,8 +1,9 @@
 """Bad input is refused at the boundary, nothing is written, corruption is detected.
 
-- The CLI table (``benchmarks/bad_inputs.py``, the same one ``docs/reliability.md``
-  prints): each command exits 2 with exactly one line on stderr, no traceback, and
-  leaves its folder byte for byte as it was (no ``--out`` directory, no cache).
+- The CLI table (``tests/bad_input_cases.py``, the one ``benchmarks/bad_inputs.py``
+  times and ``docs/reliability.md`` prints): each command exits 2 with exactly one line
+  on stderr, no traceback, and leaves its folder byte for byte as it was (no ``--out``
+  directory, no cache).
 - The Python API: the same inputs raise a :class:`SnakeBulletError` subclass whose
   message names the key, what was expected and what was given.
 - Corruption: truncated or bit-flipped checkpoints, Q-tables and primitive caches
@@ -13,7 +14,6 @@
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import math
 import os
 import shutil
@@ -25,6 +25,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import bad_input_cases as BAD  # tests/bad_input_cases.py: the table, as data
 import numpy as np
 import pytest
 
@@ -68,18 +69,6 @@ from training.run import (
 )
 from training.study.markov import markov_check
 
-
-def _load_table() -> Any:
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bad_inputs.py"
-    spec = importlib.util.spec_from_file_location("bad_inputs", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bad_inputs"] = module  # dataclasses resolve annotations through it
-    spec.loader.exec_module(module)
-    return module
-
-
-BAD = _load_table()
 RUN, CACHE = BAD.RUN, BAD.CACHE
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -202,3 +202,21 @@ def step_count(text: str) -> int:
     from snake_bullet.propagation import MAX_STEPS
 
     return _at_most(text, MAX_STEPS, "steps of one trial")
+
+
+def config_file(text: str) -> str:
+    """``--config``: a training TOML, read by the command (``load_config`` refuses one
+    that is missing, truncated or not TOML in one line).  The type marks the argument as
+    an input file, so tests/test_entry_points.py feeds it a truncated one."""
+    return text
+
+
+def results_file(text: str) -> str:
+    """A sweep's ``results.csv``, read by the command (``read_results`` refuses one that
+    is missing, truncated, binary or mistyped in one line); marks an input file as
+    :func:`config_file` does."""
+    return text
+
+
+#: The argparse types that name an input file, by the kind of file they read.
+INPUT_FILES = {config_file: "config", results_file: "results"}

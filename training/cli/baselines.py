@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from training.cli._types import (
+    config_file,
     int_range,
     nonnegative_int,
     trial_count,
@@ -50,7 +51,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument(
         "--out", default="runs/baselines", type=writable_directory, help="output directory"
     )
-    parser.add_argument("--config", help="TOML config (default: the paper's values)")
+    parser.add_argument(
+        "--config", type=config_file, help="TOML config (default: the paper's values)"
+    )
     parser.add_argument(
         "--cache-dir",
         type=writable_directory,

@@ -8,6 +8,7 @@ from typing import Any
 
 from training.cli._types import (
     add_engine_argument,
+    config_file,
     directory,
     shard_size,
     unit_count,
@@ -23,7 +24,9 @@ def add_parser(sub: Any) -> None:
     fill = verbs.add_parser("fill", help="simulate every reachable (shape, action) primitive")
     info = verbs.add_parser("info", help="show the cache file for a configuration")
     for q, kind in ((fill, writable_directory), (info, directory)):  # fill writes there
-        q.add_argument("--config", help="TOML config (default: the paper's values)")
+        q.add_argument(
+            "--config", type=config_file, help="TOML config (default: the paper's values)"
+        )
         q.add_argument("--units", type=unit_count, help="number of units N")
         q.add_argument("--cache-dir", type=kind, help="cache directory")
         add_engine_argument(q)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from training.cli._types import writable_directory
+from training.cli._types import results_file, writable_directory
 
 
 def add_parser(verbs: Any) -> None:
@@ -15,11 +15,12 @@ def add_parser(verbs: Any) -> None:
         help="the budget-matched study's tables (cells, trials-to-90%% factors, threshold)",
         description="Tables of a plateau sweep's results.csv (docs/matched_study.md).",
     )
-    p.add_argument("results", help="a plateau sweep's results.csv")
+    p.add_argument("results", type=results_file, help="a plateau sweep's results.csv")
     p.add_argument("--figures", type=writable_directory, help="also draw the study's figures here")
     p.add_argument("--prefix", default="matched_", help="figure file name prefix")
     p.add_argument(
         "--replace",
+        type=results_file,
         action="append",
         default=[],
         help="another results.csv whose (N, p, encoding, goal) groups replace this one's "
@@ -27,6 +28,7 @@ def add_parser(verbs: Any) -> None:
     )
     p.add_argument(
         "--compare",
+        type=results_file,
         help="another engine's results.csv: print only the table of the cells both ran",
     )
     p.set_defaults(func=_run)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from training.cli._types import results_file
+
 
 def add_parser(verbs: Any) -> None:
     p = verbs.add_parser(
@@ -12,7 +14,7 @@ def add_parser(verbs: Any) -> None:
         help="paired effects of p around N - 1 from a sweep's results.csv",
         description="The table of docs/results.md#the-answer (training/study/threshold.py).",
     )
-    p.add_argument("results", help="a sweep's results.csv")
+    p.add_argument("results", type=results_file, help="a sweep's results.csv")
     p.set_defaults(func=_run)
 
 

@@ -7,7 +7,7 @@ import json
 from typing import Any
 
 from snake_bullet.errors import ConfigError
-from training.cli._types import int_range
+from training.cli._types import config_file, int_range
 
 _COLUMNS = ("N", "S_os", "S_oa", "S_ps", "S_pa", "Q original", "Q proposed")
 
@@ -25,7 +25,9 @@ def add_parser(subparsers: Any) -> None:
         "--units", type=int_range, default=list(range(1, 21)), help="N values, e.g. 1..20 or 5,9"
     )
     parser.add_argument(
-        "--config", help="training TOML whose encoding and actions set the region counts"
+        "--config",
+        type=config_file,
+        help="training TOML whose encoding and actions set the region counts",
     )
     parser.add_argument("--json", action="store_true", help="print a JSON list of rows")
     parser.set_defaults(func=_run)

@@ -10,6 +10,7 @@ from typing import Any
 
 from training.cli._types import (
     add_engine_argument,
+    config_file,
     int_range,
     seed_count,
     trial_count,
@@ -92,7 +93,9 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
-    parser.add_argument("--config", help="TOML config for everything but N, p, seed, trials")
+    parser.add_argument(
+        "--config", type=config_file, help="TOML config for everything but N, p, seed, trials"
+    )
     parser.add_argument(
         "--cache-dir",
         type=writable_directory,

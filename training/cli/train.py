@@ -9,6 +9,7 @@ from typing import Any
 from snake_bullet.backends import BACKENDS
 from training.cli._types import (
     add_engine_argument,
+    config_file,
     nonnegative_int,
     trial_count,
     unit_count,
@@ -19,7 +20,7 @@ from training.cli._types import (
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="TOML config (default: the paper's values)")
+    p.add_argument("--config", type=config_file, help="TOML config (default: the paper's values)")
     p.add_argument("--units", type=unit_count, help="number of units N")
     p.add_argument("--past", type=nonnegative_int, help="action memory p")
     p.add_argument("--backend", choices=BACKENDS, help="simulation backend")
