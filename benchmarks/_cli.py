@@ -10,11 +10,8 @@ script with a ``main`` and feeds its parser bad values, so a new script is check
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
-import shutil
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from snake_bullet.errors import ConfigError, SnakeBulletError
@@ -46,21 +43,6 @@ def main(
         print(f"{parser.prog}: interrupted", file=sys.stderr)
         return 130
     return 2
-
-
-@contextlib.contextmanager
-def output_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Create the output folder ``path``; remove it again if the body fails before it is
-    done and the folder was new (a folder that existed may hold resumable work)."""
-    folder = Path(path)
-    new = not os.path.lexists(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    try:
-        yield folder
-    except BaseException:
-        if new:
-            shutil.rmtree(folder, ignore_errors=True)
-        raise
 
 
 def names(text: str, known: Sequence[str], what: str) -> list[str]:

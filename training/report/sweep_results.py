@@ -91,8 +91,6 @@ def _parse(value: str) -> Any:
     return value
 
 
-#: The columns that hold text (every other one is a number or empty).
-TEXT_COLUMNS = ("greedy_outcome", "encoding", "goal", "budget", "settled")
 #: The columns that name a cell: integers, never empty.
 KEY_COLUMNS = ("units", "past", "seed")
 
@@ -100,7 +98,7 @@ KEY_COLUMNS = ("units", "past", "seed")
 def read_results(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """Rows of a ``results.csv`` with numbers parsed (empty → ``None``; the axes → "").
 
-    A file that is not one (binary, truncated mid-row, a number column holding text) is
+    A file that is not one (binary, truncated mid-row, a cell's N, p or seed not an integer) is
     refused as :class:`CorruptFileError` naming the line, never a TypeError later."""
     source = Path(path)
     if not source.is_file():
@@ -130,14 +128,11 @@ def _checked_row(source: Path, line: int, raw: dict[str | None, Any]) -> dict[st
             f"fields, not the header's {len(raw) - (None in raw)} (a truncated file?)"
         )
     row = {str(k): _parse(v) for k, v in raw.items()}
-    for column, value in row.items():
-        wrong = (
-            not isinstance(value, int)
-            if column in KEY_COLUMNS
-            else column in COLUMNS and column not in TEXT_COLUMNS and isinstance(value, str)
-        )
-        if wrong:
-            raise CorruptFileError(expected(f"{source} line {line}, {column}", "a number", value))
+    for column in KEY_COLUMNS:
+        if not isinstance(row[column], int):
+            raise CorruptFileError(
+                expected(f"{source} line {line}, {column}", "an integer", row[column])
+            )
     return row
 
 
