@@ -9,6 +9,7 @@ from typing import Any
 from training.cli._types import (
     add_backend_argument,
     add_engine_argument,
+    config_file,
     engine_installed,
     nonnegative_int,
     trial_count,
@@ -19,7 +20,7 @@ from training.cli._types import (
 
 
 def add_common_config(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="TOML config (default: the paper's values)")
+    p.add_argument("--config", type=config_file, help="TOML config (default: the paper's values)")
     p.add_argument("--units", type=unit_count, help="number of units N")
     p.add_argument("--past", type=nonnegative_int, help="action memory p")
     add_backend_argument(p)
