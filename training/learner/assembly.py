@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from types import TracebackType
 
 import numpy as np
 
@@ -18,6 +17,7 @@ from snake_bullet.backends import Backend, make_backend
 from snake_bullet.errors import ConfigError
 from snake_bullet.poses import compose
 from snake_bullet.propagation import ShapeGraph, reachable_pair_count
+from snake_bullet.sim.lifecycle import ClosesOnExit
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
 from training.learner.task import StepResult, Task, make_task, timed_out
@@ -144,8 +144,9 @@ class Episode:
 
 
 @dataclass
-class Assembly:
-    """The parts of a run that share one graph; closing it closes the backend."""
+class Assembly(ClosesOnExit):
+    """The parts of a run that share one graph; closing it (or leaving ``with``) closes
+    the backend."""
 
     config: TrainConfig
     graph: ShapeGraph
@@ -160,17 +161,6 @@ class Assembly:
 
     def close(self) -> None:
         self.backend.close()
-
-    def __enter__(self) -> Assembly:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def assemble(

@@ -120,6 +120,11 @@ DEFAULT_LEARNER = "paper"
 LEARNER_FILE = "learner.json"
 
 
+def load_qtable(directory: Path, config: TrainConfig, name: str = "qtable.npz") -> QTable:
+    """A tabular learner's saved table, within the config's memory budget."""
+    return QTable.load(Path(directory) / name, config.learning.qtable_budget_mb)
+
+
 def learner_record(name: str) -> LearnerRecord:
     record = LEARNERS.get(name)
     if record is None:

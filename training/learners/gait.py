@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from snake_bullet.errors import ConfigError, expected
+from snake_bullet.sim.lifecycle import ClosesOnExit
 from snake_bullet.storage import atomic_write_text
 from training.learner.assembly import Assembly, assemble
 from training.learner.config import TrainConfig
@@ -101,7 +102,7 @@ def gait_rollout(config: TrainConfig, params: GaitParams, parts: Assembly) -> di
 GAIT_GRID = tuple(GaitParams(a, g, 10) for a in (10, 15, 20, 25) for g in (0.0, 0.1, 0.2, 0.4, 0.8))
 
 
-class GaitLearner:
+class GaitLearner(ClosesOnExit):
     """:class:`DesignedGait` behind the learner interface (``train --learner gait``)."""
 
     name = "gait"
@@ -142,9 +143,3 @@ class GaitLearner:
 
     def close(self) -> None:
         self.parts.close()
-
-    def __enter__(self) -> GaitLearner:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

@@ -11,15 +11,17 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from snake_bullet.sim.lifecycle import ClosesOnExit
 from training.learner.config import TrainConfig
 from training.learner.metrics import History
 from training.learner.qtable import QTable
 from training.learner.trainer import Trainer
+from training.learners.base import load_qtable
 
 QTABLE_FILE = "qtable.npz"
 
 
-class PaperLearner:
+class PaperLearner(ClosesOnExit):
     name = "paper"
 
     def __init__(
@@ -54,8 +56,7 @@ class PaperLearner:
         cls, directory: Path, config: TrainConfig, cache_dir: str | None = None
     ) -> PaperLearner:
         learner = cls(config, cache_dir=cache_dir)
-        budget = config.learning.qtable_budget_mb
-        learner.trainer.qtable = QTable.load(Path(directory) / QTABLE_FILE, budget)
+        learner.trainer.qtable = load_qtable(directory, config, QTABLE_FILE)
         return learner
 
     @property
@@ -64,9 +65,3 @@ class PaperLearner:
 
     def close(self) -> None:
         self.trainer.close()
-
-    def __enter__(self) -> PaperLearner:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

@@ -17,6 +17,7 @@ from typing import Any
 
 import gymnasium
 
+from snake_bullet.sim.lifecycle import ClosesOnExit
 from snake_bullet.storage import atomic_write_text
 from training.learner.config import TrainConfig
 from training.learner.metrics import History
@@ -72,7 +73,7 @@ class EpisodeRecorder(gymnasium.Wrapper):
         return obs, shaped, terminated, truncated, small
 
 
-class PPOLearner:
+class PPOLearner(ClosesOnExit):
     """SB3's ``PPO("MlpPolicy")`` on ``n_envs`` copies of the env, seeded by the config."""
 
     name = "ppo"
@@ -159,9 +160,3 @@ class PPOLearner:
 
     def close(self) -> None:
         self.vec.close()
-
-    def __enter__(self) -> PPOLearner:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

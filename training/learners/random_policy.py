@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from snake_bullet.sim.lifecycle import ClosesOnExit
 from snake_bullet.storage import atomic_write_text
 from training.learner.assembly import Assembly, assemble
 from training.learner.config import TrainConfig
@@ -15,7 +16,7 @@ from training.learner.metrics import History
 from training.learner.task import OUTCOMES, TIMEOUT
 
 
-class RandomLearner:
+class RandomLearner(ClosesOnExit):
     """Every trial draws each action uniformly from ``numpy`` seeded by the config."""
 
     name = "random"
@@ -78,9 +79,3 @@ class RandomLearner:
 
     def close(self) -> None:
         self.parts.close()
-
-    def __enter__(self) -> RandomLearner:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

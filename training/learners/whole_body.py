@@ -23,12 +23,14 @@ import numpy as np
 
 from snake_bullet.errors import ConfigError, expected
 from snake_bullet.poses import compose
+from snake_bullet.sim.lifecycle import ClosesOnExit
 from training.learner.config import TrainConfig
 from training.learner.encoding import bin_index, goal_observation
 from training.learner.metrics import History
 from training.learner.policy import boltzmann_choice
 from training.learner.qtable import QTable
 from training.learner.task import OUTCOMES, TIMEOUT, joint_blocked, judge, timed_out
+from training.learners.base import load_qtable
 
 #: The whole-body learner's primitives grow as 11^N · 2^N: beyond 4 it cannot be filled.
 MAX_WHOLE_BODY_UNITS = 4
@@ -36,7 +38,7 @@ WHOLE_BODY_CACHE = "whole-body"
 QTABLE_FILE = "qtable.npz"
 
 
-class WholeBodyLearner:
+class WholeBodyLearner(ClosesOnExit):
     """Eqs. (8)–(9): state = every joint's angle region + head position; A^N joint actions."""
 
     name = "whole-body"
@@ -76,12 +78,6 @@ class WholeBodyLearner:
     def close(self) -> None:
         self.cache.save()
         self.cache.close()
-
-    def __enter__(self) -> WholeBodyLearner:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def state(self, pose: tuple[float, float, float], shape: Sequence[int]) -> int:
         distance, direction = goal_observation(*pose, self.task.goal)
@@ -149,8 +145,7 @@ class WholeBodyLearner:
         cls, directory: Path, config: TrainConfig, cache_dir: str | None = None
     ) -> WholeBodyLearner:
         learner = cls(config, cache_dir=cache_dir)
-        budget = config.learning.qtable_budget_mb
-        learner.qtable = QTable.load(Path(directory) / QTABLE_FILE, budget)
+        learner.qtable = load_qtable(directory, config, QTABLE_FILE)
         return learner
 
     def greedy_rollout(self) -> dict[str, Any]:
