@@ -45,7 +45,6 @@ from snake_bullet.cache.cost import (
 from snake_bullet.cache.fill import default_jobs
 from snake_bullet.configio import from_mapping
 from snake_bullet.errors import ConfigError, RunDirError, SnakeBulletError
-from snake_bullet.propagation import reachable_pair_count
 from snake_bullet.sim.provenance import provenance
 from snake_bullet.storage import (
     atomic_write_text,
@@ -346,8 +345,10 @@ def train(
     jobs: int | None = None,
     progress: Callable[[int, int, int], None] | None = None,
     prefill: bool | None = None,
+    notify: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) a training run into ``out``; returns the summary.
+    """Run (or resume) a training run into ``out``; returns the summary.  ``notify`` is
+    handed the feasibility check's note (a run that may take hours) before any work.
 
     On the cached backend missing primitives are simulated by ``jobs`` workers
     (default: all cores) and journaled as they come: all reachable pairs first with
@@ -355,14 +356,16 @@ def train(
     pair count (:func:`training.learner.task.should_prefill`; docs/cache.md
     compares the two).
     """
-    check_train_feasible(config, jobs, prefill)
+    if prefill is None:
+        prefill = should_prefill(config)
+    note = check_train_feasible(config, jobs, prefill)
+    if note is not None and notify is not None:
+        notify(note)
     run = Run(out, config, resume=resume)
     start = time.perf_counter()
     with Trainer(config, cache_dir=cache_dir, jobs=default_jobs(jobs)) as trainer:
         if resume:
             run.load_checkpoint(trainer)
-        if prefill is None:
-            prefill = should_prefill(config)
         if prefill and config.backend == "cached":
             prefill_cache(trainer, jobs)
         if not resume:  # only now: a failed start (cache, physics) leaves nothing behind
@@ -496,18 +499,19 @@ def _on_demand_note(
     """:func:`check_train_feasible`'s bounds for the cached backend."""
     task, units, physics = config.task, config.robot.units, config.physics
     workers = default_jobs(jobs)
+    reachable = config.reachable_pairs
     if prefill or (prefill is None and should_prefill(config)):
         check_feasible(
-            task.shape(units),
+            config.start_shape,
             task.actions_deg,
             task.joint_limit_deg,
             workers,
             what="a prefilled cached-backend run",
             physics=physics,
+            pairs=reachable,
         )
         return None
     trials = config.learning.trials if trials is None else trials
-    reachable = reachable_pair_count(task.shape(units), task.actions_deg, task.joint_limit_deg)
     pairs = 2 * trials * task.max_steps
     if reachable is not None:
         pairs = min(pairs, reachable)

@@ -81,13 +81,16 @@ def check_feasible(
     what: str = "the fill",
     max_pairs: int = MAX_FILL_PAIRS,
     physics: PhysicsConfig | None = None,
+    pairs: int | None = None,
 ) -> int | None:
-    """Refuse (:class:`ConfigError`, one line) a graph over ``max_pairs``; returns the count.
+    """Refuse (:class:`ConfigError`, one line) a graph over ``max_pairs``; returns the count
+    (``pairs``, where the caller has counted them already).
 
     ``None`` when the start is not straight (the count then needs the graph: its
     expansion is bounded by ``ShapeGraph.expand_all``'s state limit instead).
     """
-    pairs = reachable_pair_count(initial, actions, limit_deg)
+    if pairs is None:  # not counted by the caller yet
+        pairs = reachable_pair_count(initial, actions, limit_deg)
     if pairs is not None and pairs > max_pairs:
         units = len(initial)
         physics = physics if physics is not None else PhysicsConfig()

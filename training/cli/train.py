@@ -128,7 +128,7 @@ def _run(args: argparse.Namespace) -> int:
         out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
     del load_config
     # Only now: the learner pulls in numba (~0.2 CPU-s), which a refused config never needs.
-    from training.run import Interrupted, check_train_feasible, train, train_learner
+    from training.run import Interrupted, train, train_learner
 
     if args.learner != "paper":
         from snake_bullet.errors import ConfigError
@@ -148,10 +148,6 @@ def _run(args: argparse.Namespace) -> int:
         )
         print(f"run directory: {out} (summary.json, history.csv)")
         return 0
-
-    note = check_train_feasible(config, args.jobs, args.prefill)
-    if note is not None:
-        print(f"snake-bullet train: {note}", file=sys.stderr)
 
     bars: list[Any] = []  # created on the first update, after any cache pre-fill bar
 
@@ -179,6 +175,7 @@ def _run(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             progress=progress,
             prefill=args.prefill,
+            notify=lambda note: print(f"snake-bullet train: {note}", file=sys.stderr),
         )
     except Interrupted as exc:
         for bar in bars:

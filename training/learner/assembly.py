@@ -16,7 +16,7 @@ import numpy as np
 from snake_bullet.backends import Backend, make_backend
 from snake_bullet.errors import ConfigError
 from snake_bullet.poses import compose
-from snake_bullet.propagation import ShapeGraph, reachable_pair_count
+from snake_bullet.propagation import ShapeGraph
 from snake_bullet.sim.lifecycle import ClosesOnExit
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
@@ -25,7 +25,7 @@ from training.learner.task import StepResult, Task, make_task, timed_out
 
 def make_graph(config: TrainConfig) -> ShapeGraph:
     task = config.task
-    return ShapeGraph(task.shape(config.robot.units), task.actions_deg, task.joint_limit_deg)
+    return ShapeGraph(config.start_shape, task.actions_deg, task.joint_limit_deg)
 
 
 def backend_for(
@@ -76,10 +76,7 @@ def should_prefill(config: TrainConfig) -> bool:
     known and at most :data:`PREFILL_MAX_PAIRS`."""
     if config.backend != "cached":
         return False
-    task = config.task
-    pairs = reachable_pair_count(
-        task.shape(config.robot.units), task.actions_deg, task.joint_limit_deg
-    )
+    pairs = config.reachable_pairs
     return pairs is not None and pairs <= PREFILL_MAX_PAIRS
 
 

@@ -28,7 +28,7 @@ import tomli_w
 from snake_bullet.backends import canonical_backend
 from snake_bullet.configio import from_mapping, load_toml, to_mapping, with_overrides
 from snake_bullet.errors import ConfigError, expected
-from snake_bullet.propagation import MAX_STEPS
+from snake_bullet.propagation import MAX_STEPS, reachable_pair_count
 from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import Body
@@ -333,7 +333,7 @@ class TrainConfig:
         object.__setattr__(self, "backend", canonical_backend(self.backend))
         # The one Body of this config: validated here, once (the engine's own limits too).
         object.__setattr__(self, "_body", Body(self.robot.spec, self.robot.units, self.physics))
-        self.task.shape(self.robot.units)  # validates the initial shape length
+        _ = self.start_shape  # validates the initial shape length
         self._check_joint_limit()
         self._check_state_index()
         if self.task.goal_scaling == "body":
@@ -344,6 +344,19 @@ class TrainConfig:
     def body(self) -> Body:
         """The simulated body: the unit read once, N and the physics, validated once."""
         return self._body  # type: ignore[attr-defined]
+
+    @cached_property
+    def start_shape(self) -> tuple[int, ...]:
+        """The joint angles a trial starts from (the propagation graph's root), once."""
+        return self.task.shape(self.robot.units)
+
+    @cached_property
+    def reachable_pairs(self) -> int | None:
+        """The (shape, target) pairs reachable from the start (``None``: not counted in
+        closed form), once per config: the prefill decision, the fill bound and the
+        on-demand estimate all read it."""
+        task = self.task
+        return reachable_pair_count(self.start_shape, task.actions_deg, task.joint_limit_deg)
 
     def _check_joint_limit(self) -> None:
         """The task may not command a joint past what the robot's joint can do."""
