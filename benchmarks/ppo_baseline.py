@@ -676,7 +676,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--paper-trials", type=trial_count, default=20_000)
     parser.add_argument("--random-episodes", type=trial_count, default=5_000)
     parser.add_argument(
-        "--engine", choices=tuple(ENGINES), default=None, help="default: pybullet to N=11, else reduced"
+        "--engine",
+        choices=tuple(ENGINES),
+        default=None,
+        help="default: pybullet to N=11, else reduced",
     )
     parser.add_argument("--cache-dir", type=directory, default=None)
     parser.add_argument("--threads", type=positive_int, default=1, help="torch threads")

@@ -12,7 +12,8 @@ from training.cli._types import step_count, unit_counts
 def add_parser(verbs: Any) -> None:
     p = verbs.add_parser(
         "task-family",
-        help="gait speeds per N on the continuous backend (docs/results.md#a-task-family-fair-across-n)",
+        help="gait speeds per N on the continuous backend "
+        "(docs/results.md#a-task-family-fair-across-n)",
         description="Triangle head waves of every amplitude per N, and the steps the best "
         "needs for the fixed and the body-scaled goal.",
     )
