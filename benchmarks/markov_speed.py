@@ -1,6 +1,6 @@
 """Speed of the exact aliasing check at the long bodies (N = 13..15), with a reference.
 
-The vectorised engine (``training.study.markov._count_numpy``) is timed on the heaviest
+The vectorised engine (``training.study.markov.check._count_numpy``) is timed on the heaviest
 cells of docs/markov_tables.md, the random starts at P = N + 1, next to the Python
 reference engine (``_count_python``) on one cell both can do, so the ratio holds
 whatever the machine's load.  Before the packed keys, every cell whose key passed
@@ -22,7 +22,7 @@ import _cli  # benchmarks/_cli.py: the one argparse and error shell
 import numpy as np
 
 from training.cli._types import positive_int
-from training.study.markov import _count_numpy, _count_python, _starts
+from training.study.markov.check import _count_numpy, _count_python, _starts
 
 
 def _best(run: Callable[[], object], repeats: int) -> float:

@@ -12,7 +12,7 @@ N with no primitives in the cache is filled first (N = 9: about 2 minutes on 2 c
 ``--cells N:p[:engine]``: each cell in a fresh process, on the hash table the budget
 gives it (p = 20 is 12 GiB dense): entries, the table's bytes, the process's peak
 RSS, and the same for a 1-trial run of the cell (the fixed cost: Python, numba, the
-engine, the primitives), beside the sweep's estimate (``training/study/sweep_cost.py``
+engine, the primitives), beside the sweep's estimate (``training/study/sweep/cost.py``
 ``qtable_bytes``), which must bound the table.
 """
 
@@ -33,7 +33,7 @@ from training.learner.config import load_config
 from training.learner.encoding import StateEncoder
 from training.learner.trainer import Trainer
 from training.run import prefill_cache
-from training.study.sweep_cost import qtable_bytes
+from training.study.sweep.cost import qtable_bytes
 
 
 def _cell_config(base, units: int, past: int, engine: str, trials: int):  # type: ignore[no-untyped-def]

@@ -1,4 +1,4 @@
-"""One sweep cell timed in-process: ``training.study.sweep.run_cell`` on the paper config.
+"""One sweep cell timed in-process: ``training.study.sweep.cells.run_cell`` on the paper config.
 
     python benchmarks/sweep_cell.py [--units 9] [--past 4,8] [--seed 3] [--trials 10000]
 
@@ -16,7 +16,7 @@ import _cli  # benchmarks/_cli.py: the one argparse and error shell
 
 from training.cli._types import config_file, directory, nonnegative_int, trial_count, unit_count
 from training.learner.config import load_config
-from training.study.sweep import Cell, base_mapping, run_cell
+from training.study.sweep.cells import Cell, base_mapping, run_cell
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -225,7 +225,7 @@ def reachable_pair_count(
     milliseconds for any N; ``None`` from any other start, whose count needs the graph
     (:func:`reachable_pairs`, bounded by ``ShapeGraph.expand_all``'s state limit).
 
-    Not the Markov check's pair count (``training.study.markov.estimated_pairs``): that
+    Not the Markov check's pair count (``training.study.markov.check.estimated_pairs``): that
     counts ``(propagation state, action history)`` pairs, which grow with the memory p
     as well as with N, and says how big the aliasing enumeration is, not how much
     physics there is to simulate.

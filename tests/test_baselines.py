@@ -16,7 +16,7 @@ from training.cli import main
 from training.learner.config import load_config
 from training.learners.gait import DesignedGait, GaitParams
 from training.learners.whole_body import WholeBodyLearner
-from training.study.baselines import (
+from training.study.baselines.comparison import (
     COLUMNS,
     baselines_markdown,
     run_designed_gait,
@@ -25,9 +25,9 @@ from training.study.baselines import (
     run_whole_body,
     whole_body_size_row,
 )
-from training.study.gait import periodic_gait_speeds
-from training.study.spaces import space_sizes
-from training.study.sweep import prefill
+from training.study.baselines.gait import periodic_gait_speeds
+from training.study.markov.spaces import space_sizes
+from training.study.sweep.driver import prefill
 
 
 @pytest.fixture(scope="module")

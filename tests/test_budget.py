@@ -16,10 +16,10 @@ from training.cli.sweep import BUDGET_KINDS
 from training.learner.config import load_config
 from training.learner.metrics import first_reaching
 from training.learner.task import PENALTY_JOINT, SUCCESS
-from training.study.budget import KINDS, WINDOW, BudgetRule, settle_columns
-from training.study.sweep import Sweep
-from training.study.sweep_cells import matched_pasts, plan_cells
-from training.study.sweep_cost import MAX_LEARN_HOURS, check_grid
+from training.study.sweep.budget import KINDS, WINDOW, BudgetRule, settle_columns
+from training.study.sweep.cells import matched_pasts, plan_cells
+from training.study.sweep.cost import MAX_LEARN_HOURS, check_grid
+from training.study.sweep.driver import Sweep
 
 PLATEAU = BudgetRule("plateau")
 

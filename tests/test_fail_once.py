@@ -29,9 +29,9 @@ from snake_bullet.propagation import ShapeGraph, reachable_pairs
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
-from training.study import sweep as sweep_module
-from training.study.sweep import Sweep
-from training.study.sweep_cells import plan_cells
+from training.study.sweep import driver as sweep_module
+from training.study.sweep.cells import plan_cells
+from training.study.sweep.driver import Sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 ACTIONS, LIMIT = (-5, 5), 25

@@ -273,7 +273,9 @@ def _sweep_available() -> bool:
 
     from training.cli import COMMANDS
 
-    return "sweep" in COMMANDS and importlib.util.find_spec("training.study.sweep") is not None
+    return (
+        "sweep" in COMMANDS and importlib.util.find_spec("training.study.sweep.driver") is not None
+    )
 
 
 SWEEP_SEED = 20240602

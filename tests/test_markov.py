@@ -1,4 +1,4 @@
-"""Exact aliasing check (training.study.markov) and ``snake-bullet markov-check``."""
+"""Exact aliasing check (training.study.markov.check) and ``snake-bullet markov-check``."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from snake_bullet.errors import ConfigError
 from snake_bullet.propagation import propagate
 from training import cli
-from training.study.markov import (
+from training.study.markov.check import (
     MAX_ENUMERATED_PAIRS,
     _count_numpy,
     _count_python,
@@ -21,7 +21,7 @@ from training.study.markov import (
     markov_check,
     markov_details,
 )
-from training.study.packed_keys import pack
+from training.study.markov.packed_keys import pack
 
 GRID = list(range(-25, 26, 5))
 
@@ -168,7 +168,7 @@ def test_large_n_runs_on_the_vectorised_engine(monkeypatch) -> None:
     has one state, so there are as many observations as (state, history) pairs; at
     P = N-2 there are fewer. Mutation tried: ``_count_numpy`` returning None above
     N = 10 (the Python fallback) fails on the patched fallback."""
-    import training.study.markov as markov
+    import training.study.markov.check as markov
 
     def no_fallback(*args: object) -> None:
         raise AssertionError("fell back to the per-pair Python engine")
@@ -207,7 +207,7 @@ def test_random_sampling_follows_its_rng() -> None:
     draws of two seeds coincide with probability ~0).
 
     Mutation: ``_starts`` drawing from ``np.random.default_rng(0)`` instead of ``rng``
-    (training/study/markov.py) fails this.
+    (training/study/markov/check.py) fails this.
     """
 
     def details(seed: int) -> dict[str, int | float]:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from training.cli import main
-from training.study.matched import cell_table, factor_table, t90_factors
+from training.study.sweep.matched import cell_table, factor_table, t90_factors
 
 
 def _row(n: int, p: int, seed: int, t90: int | None, **extra: object) -> dict[str, object]:
@@ -78,7 +78,7 @@ def test_the_report_and_figures_from_a_results_file(tmp_path: Path, capsys) -> N
 
 
 def test_the_engine_table_pairs_cells_by_seed() -> None:
-    from training.study.matched import engine_table
+    from training.study.sweep.matched import engine_table
 
     mine = [_row(9, 8, s, 8_000) for s in (0, 1, 2)]
     other = [_row(9, 8, s, 10_000, success_rate_last10=0.95) for s in (0, 1)]  # seed 2 absent
@@ -105,7 +105,7 @@ def test_the_sweep_summary_counts_capped_cells_of_a_plateau_sweep() -> None:
 
 
 def test_replace_swaps_whole_groups() -> None:
-    from training.study.matched import replace_groups
+    from training.study.sweep.matched import replace_groups
 
     old = [_row(15, 14, s, None) for s in range(3)] + [_row(15, 13, 0, 9_000)]
     new = [_row(15, 14, s, 400_000, trials=1_000_000) for s in range(2)]

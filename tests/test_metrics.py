@@ -20,7 +20,7 @@ from training.learner.metrics import (
 )
 from training.learner.task import PENALTY_DIRECTION, SUCCESS, TIMEOUT
 from training.run import Run
-from training.study.baselines import _learning_columns
+from training.study.baselines.comparison import _learning_columns
 
 FAIL = PENALTY_DIRECTION
 

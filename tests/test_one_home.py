@@ -89,7 +89,7 @@ def test_each_concept_is_defined_once_in_its_home(name: str) -> None:
     """Mutation tried: ``Pose = tuple[float, float, float]`` back in
     ``snake_bullet/sim/bullet_world.py`` (its old second home) fails ``Pose``;
     ``BACKENDS`` redefined in ``snake_bullet/sim/engines.py`` fails ``BACKENDS``;
-    ``MAX_UNITS = 1000`` back in ``training/study/spaces.py`` (its old second home) fails
+    ``MAX_UNITS = 1000`` back in ``training/study/markov/spaces.py`` (its old second home) fails
     ``MAX_UNITS``."""
     assert _definitions()[name] == [HOMES[name]]
 
@@ -141,7 +141,7 @@ def test_the_markov_check_observes_what_the_encoder_encodes(units: int, past: in
     from snake_bullet.propagation import ShapeGraph
     from training.learner.config import EncodingConfig
     from training.learner.encoding import StateEncoder
-    from training.study.markov import ACTIONS, LIMIT_DEG, _reach, markov_details
+    from training.study.markov.check import ACTIONS, LIMIT_DEG, _reach, markov_details
 
     encoder = StateEncoder(EncodingConfig(past=past), len(ACTIONS))
     graph = ShapeGraph((0,) * units, ACTIONS, LIMIT_DEG)
@@ -160,7 +160,7 @@ def test_the_markov_check_decodes_with_the_codec() -> None:
     the propagation register holds the same head changes, newest first.  Mutation
     tried: ``_decode`` returning the digits oldest first fails on the first history
     whose last two actions differ."""
-    from training.study.markov import ACTIONS, enumerate_histories
+    from training.study.markov.check import ACTIONS, enumerate_histories
 
     units = 4
     for state, recent in enumerate_histories(units, 3):
@@ -172,7 +172,7 @@ def test_the_markov_check_derives_its_task_from_the_config() -> None:
     """``ACTIONS`` and ``LIMIT_DEG`` are the paper task's, read from ``TaskConfig``.
     Mutation tried: ``ACTIONS = (-5, 5)`` written out again fails the AST check."""
     from training.learner.config import TaskConfig
-    from training.study import markov
+    from training.study.markov import check as markov
 
     assert TaskConfig().actions_deg == markov.ACTIONS
     assert TaskConfig().joint_limit_deg == markov.LIMIT_DEG

@@ -94,9 +94,15 @@ def _contract_verdicts(tree: Path) -> dict[str, str]:
     [
         # The physics layer imports the learner (a module that imports nothing back).
         ("snake_bullet/poses.py", "training.learner.hypot", "physics-below-training"),
-        # The learner imports a study; a report imports the run layer above it.
-        ("training/learner/encoding.py", "training.study.spaces", "training-layers"),
+        # The learner imports a study; a report imports the run layer above it.  (The study
+        # is the lowest of study-layers: every study imports the learner, so a planted
+        # import of a higher one would also close a chain up study-layers.)
+        ("training/learner/encoding.py", "training.study.axes", "training-layers"),
         ("training/report/plots.py", "training.run", "training-layers"),
+        # Inside the studies: the Markov counts import the sweep above them; transfer
+        # imports its sibling, the Markov counts.
+        ("training/study/markov/spaces.py", "training.study.sweep.budget", "study-layers"),
+        ("training/study/transfer/rollout.py", "training.study.markov.spaces", "study-layers"),
         # The robot imports the physics above it.
         ("snake_bullet/robot/unit.py", "snake_bullet.sim.config", "snake-bullet-layers"),
         # An engine's module imported around the seam (sim.engines).

@@ -22,8 +22,8 @@ from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import engine_version
 from training.cli import main
 from training.learner.config import load_config
-from training.study.sweep import Sweep
-from training.study.sweep_cells import plan_cells
+from training.study.sweep.cells import plan_cells
+from training.study.sweep.driver import Sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 

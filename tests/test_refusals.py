@@ -14,8 +14,8 @@ import pytest
 
 from training.cli import main
 from training.learner.config import load_config
-from training.study.sweep import Sweep
-from training.study.sweep_cells import plan_cells
+from training.study.sweep.cells import plan_cells
+from training.study.sweep.driver import Sweep
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:

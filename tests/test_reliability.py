@@ -67,7 +67,7 @@ from training.run import (
     Run,
     train,
 )
-from training.study.markov import markov_check
+from training.study.markov.check import markov_check
 
 RUN, CACHE = BAD.RUN, BAD.CACHE
 ROOT = Path(__file__).resolve().parents[1]
@@ -323,7 +323,7 @@ def test_api_raises_the_package_error_naming_expected_and_actual(
     ``env-units-huge``; the maxima of ``learning.trials``, ``learning.checkpoint_every``
     and ``task.max_steps`` (``_int(..., MAX_*)`` in training/learner/config.py) fail
     their rows; the length check of ``parse_action_string`` fails ``actions-long``; the
-    test of ``check_memory`` (training/study/markov.py) fails ``markov-past-100``; the
+    test of ``check_memory`` (training/study/markov/check.py) fails ``markov-past-100``; the
     env's ``MAX_STEPS`` and ``check_frame_size`` calls, or the ``MAX_FRAME_SIDE`` test of
     ``check_frame_size``, fail ``env-steps-huge``, ``env-width-huge`` and
     ``env-height-huge``.
@@ -646,10 +646,10 @@ def test_a_sweep_on_an_unreachable_ray_cluster_is_refused_before_its_directory(
     it checks, claims or writes anything (no ray needed: the check is a TCP connect).
 
     Mutation: dropping ``check_ray_address`` from ``Sweep.__init__``
-    (training/study/sweep.py) fails this.
+    (training/study/sweep/driver.py) fails this.
     """
-    from training.study.sweep import Sweep
-    from training.study.sweep_cells import plan_cells
+    from training.study.sweep.cells import plan_cells
+    from training.study.sweep.driver import Sweep
 
     cells = plan_cells([2], [1], [0], 5)
     with pytest.raises(ConfigError, match=r"--address 127\.0\.0\.1:1: no Ray cluster answers"):

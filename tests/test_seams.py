@@ -108,7 +108,7 @@ def _getattr_probes(path: Path) -> list[tuple[int, str]]:
 )
 def test_no_module_probes_a_backend_for_attributes(module: str) -> None:
     """Mutation tried: restoring ``getattr(getattr(trainer.backend, "cache", None),
-    "misses", 0)`` in ``training/study/sweep.py`` fails this for that module."""
+    "misses", 0)`` in ``training/study/sweep/driver.py`` fails this for that module."""
     assert _getattr_probes(ROOT / module) == []
 
 

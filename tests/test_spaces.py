@@ -9,7 +9,7 @@ import pytest
 
 from snake_bullet.errors import ConfigError
 from training import cli
-from training.study.spaces import format_bytes, space_sizes, space_table
+from training.study.markov.spaces import format_bytes, space_sizes, space_table
 
 
 @pytest.fixture

@@ -7,7 +7,7 @@ import pytest
 from snake_bullet.errors import ConfigError
 from training.learner.config import CONFIG_DIR, TrainConfig, diff_configs, load_config
 from training.learner.encoding import StateEncoder, bin_index
-from training.study.markov import enumerate_histories, markov_check
+from training.study.markov.check import enumerate_histories, markov_check
 
 GRID = range(-25, 26, 5)
 

@@ -19,10 +19,10 @@ from training.report.sweep_results import (
     summarize,
     summary_markdown,
 )
-from training.study.aliasing import aliasing_counts
-from training.study.sweep import Sweep
-from training.study.sweep_cells import Cell, plan_cells, study_pasts
-from training.study.sweep_cost import check_grid
+from training.study.sweep.aliasing import aliasing_counts
+from training.study.sweep.cells import Cell, plan_cells, study_pasts
+from training.study.sweep.cost import check_grid
+from training.study.sweep.driver import Sweep
 
 
 def test_study_pasts_is_the_issues_grid() -> None:

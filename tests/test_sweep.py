@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pytest
 
-import training.study.sweep_cells as cells_module
+import training.study.sweep.cells as cells_module
 from snake_bullet.errors import ConfigError, RunDirError
 from training.cli import main
 from training.learner.config import load_config
 from training.learner.metrics import learning_window
 from training.report.sweep_results import COLUMNS, read_results
-from training.study.sweep import Sweep
-from training.study.sweep_cells import Cell, plan_cells
+from training.study.sweep.cells import Cell, plan_cells
+from training.study.sweep.driver import Sweep
 
 TINY = {"units": [2], "pasts": [0, 1], "seeds": [0], "trials": 30}
 

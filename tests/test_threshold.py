@@ -8,7 +8,7 @@ import pytest
 
 from training.cli import main
 from training.report.sweep_results import COLUMNS, results_csv
-from training.study.threshold import effects_markdown, paired_step, threshold_effects
+from training.study.sweep.threshold import effects_markdown, paired_step, threshold_effects
 
 NOISE = {0: 0.00, 1: 0.05, 2: -0.03}
 

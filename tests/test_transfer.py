@@ -12,7 +12,7 @@ from training.cli import main
 from training.learner.config import load_config
 from training.learner.qtable import QTable
 from training.learner.task import OUTCOMES
-from training.study.transfer import check_applies, target_config
+from training.study.transfer.rollout import check_applies, target_config
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ same history as an uninterrupted run.
 Why one module of ~530 lines: the run directory's layout, its checkpoint writer and
 the train/evaluate drivers share the same invariants (what a crash may leave, what a
 resume compares); ``evaluate --units M`` (transfer) already lives in
-:mod:`training.study.transfer`.
+:mod:`training.study.transfer.rollout`.
 """
 
 from __future__ import annotations

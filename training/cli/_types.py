@@ -56,8 +56,8 @@ def shard_size(text: str) -> int:
 
 
 def seed_count(text: str) -> int:
-    """``sweep --seeds``: 1 .. ``training.study.sweep_cost.MAX_CELLS`` (each seed is a cell)."""
-    from training.study.sweep_cost import MAX_CELLS
+    """``sweep --seeds``: 1 .. ``training.study.sweep.cost.MAX_CELLS`` (each seed is a cell)."""
+    from training.study.sweep.cost import MAX_CELLS
 
     return _at_most(text, MAX_CELLS, "cells a sweep plans")
 

@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
     from snake_bullet.errors import ConfigError, expected
     from snake_bullet.storage import atomic_write_text
     from training.learner.config import load_config
-    from training.study.baselines import (
+    from training.study.baselines.comparison import (
         MAX_WHOLE_BODY_UNITS,
         baselines_csv,
         baselines_markdown,

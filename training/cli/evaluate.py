@@ -132,7 +132,7 @@ def _watch(args: argparse.Namespace) -> int:
 
 
 def _transfer(args: argparse.Namespace) -> int:
-    from training.study.transfer import transfer
+    from training.study.transfer.rollout import transfer
 
     if args.gif:
         raise ConfigError("--gif: only for the run's own greedy rollout (without --units)")

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from training.cli._types import nonnegative_int, positive_int, unit_count
-from training.study.markov import DEFAULT_SAMPLES, MAX_EXHAUSTIVE_STARTS, markov_check
+from training.study.markov.check import DEFAULT_SAMPLES, MAX_EXHAUSTIVE_STARTS, markov_check
 
 
 def add_parser(subparsers: Any) -> None:

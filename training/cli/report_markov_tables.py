@@ -16,7 +16,7 @@ def add_parser(verbs: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from training.study.markov_tables import tables_markdown
+    from training.study.markov.tables import tables_markdown
 
     print(tables_markdown(), end="")
     return 0

@@ -36,7 +36,7 @@ def add_parser(verbs: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from training.report.sweep_results import read_cells, read_results
-    from training.study.matched import engine_table, replace_groups, report
+    from training.study.sweep.matched import engine_table, replace_groups, report
 
     rows = read_cells(args.results)
     for path in args.replace:

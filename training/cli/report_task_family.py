@@ -25,7 +25,7 @@ def add_parser(verbs: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from training.study.task_family import family_markdown, family_rows
+    from training.study.baselines.task_family import family_markdown, family_rows
 
     rows = family_rows(args.units, args.steps)
     sys.stdout.write(family_markdown(rows))

@@ -1,4 +1,4 @@
-"""``snake-bullet report transfer``: the transfer table across N (training/study/transfer_study.py).
+"""``snake-bullet report transfer``: the transfer table across N (training/study/transfer/table.py).
 
 Trains the source runs it lacks into ``--out`` (reused and resumed on the next call),
 then rolls each policy out on the other bodies of the grid.
@@ -25,7 +25,7 @@ from training.cli._types import (
 
 def add_parser(verbs: Any) -> None:
     from training.study.axes import ENCODINGS
-    from training.study.transfer_study import DEFAULT_ENGINE, ENCODING, PAST
+    from training.study.transfer.table import DEFAULT_ENGINE, ENCODING, PAST
 
     p = verbs.add_parser(
         "transfer",
@@ -51,7 +51,7 @@ def add_parser(verbs: Any) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from training.learner.config import load_config
-    from training.study.transfer_study import study, table
+    from training.study.transfer.table import study, table
 
     engine_installed(load_config(None, **{"physics.engine": args.engine}))  # before any run
     records = study(

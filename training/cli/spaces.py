@@ -35,7 +35,11 @@ def add_parser(subparsers: Any) -> None:
 
 def _region_counts(path: str | None) -> tuple[int, int, int]:
     """(position regions, angle regions, actions): the paper's unless a config is given."""
-    from training.study.spaces import PAPER_ACTIONS, PAPER_ANGLE_REGIONS, PAPER_POSITION_REGIONS
+    from training.study.markov.spaces import (
+        PAPER_ACTIONS,
+        PAPER_ANGLE_REGIONS,
+        PAPER_POSITION_REGIONS,
+    )
 
     if path is None:
         return PAPER_POSITION_REGIONS, PAPER_ANGLE_REGIONS, PAPER_ACTIONS
@@ -53,7 +57,7 @@ def _region_counts(path: str | None) -> tuple[int, int, int]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from training.study.spaces import format_bytes, space_table
+    from training.study.markov.spaces import format_bytes, space_table
 
     rows = space_table(args.units, *_region_counts(args.config))
     if args.json:

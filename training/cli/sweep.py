@@ -19,7 +19,7 @@ from training.cli._types import (
     writable_directory,
 )
 
-#: ``training.study.budget.KINDS`` (not imported here: ``--help`` stays light; a test
+#: ``training.study.sweep.budget.KINDS`` (not imported here: ``--help`` stays light; a test
 #: checks the two agree).
 BUDGET_KINDS = ("fixed", "plateau")
 
@@ -129,9 +129,9 @@ def _run(args: argparse.Namespace) -> int:
     from snake_bullet.cache.fill_ray import check_ray_address
     from training.learner.config import load_config
     from training.report.sweep_results import summary_markdown
-    from training.study.budget import BudgetRule
-    from training.study.sweep import Sweep, import_ray
-    from training.study.sweep_cells import ALIASING_EPISODES, PAST_GRIDS, plan_cells
+    from training.study.sweep.budget import BudgetRule
+    from training.study.sweep.cells import ALIASING_EPISODES, PAST_GRIDS, plan_cells
+    from training.study.sweep.driver import Sweep, import_ray
 
     if args.executor == "ray":
         check_ray_address(args.address)  # a cluster that is not there, before any work

@@ -43,7 +43,7 @@ STUDY_COLUMNS = (
     "aliased_visited",
     "aliasing_rate",
 )
-#: The budget rule's columns (training/study/budget.py): the rule, the trials the cell ran
+#: The budget rule's columns (training/study/sweep/budget.py): the rule, the trials the cell ran
 #: (under ``plateau`` its ``trials`` is the cap), what settled it ("90%", "flat" or "")
 #: and whether it ended unsettled (1: its budget decided it).
 BUDGET_COLUMNS = ("budget", "trials_run", "settled", "capped")

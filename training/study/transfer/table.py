@@ -7,7 +7,7 @@ bins and p = 6, the memory that learns at every N of the study sweep; p = N - 1
 collapses there for N >= 11, because the table doubles with each p).  The
 encoder does not depend on N, so each finished policy indexes the same states on
 every body: it is rolled out on its own body and on every other body of the grid
-within N - 2..N + 4 by :func:`training.study.transfer.transfer`, one greedy trial and
+within N - 2..N + 4 by :func:`training.study.transfer.rollout.transfer`, one greedy trial and
 ``--episodes`` Boltzmann trials at the learner's temperature.  The yardstick is the
 native policy of the target body: the run trained at M with the same encoding and
 p.  Runs are kept in ``--out`` and reused, so a second call only evaluates (and a
@@ -91,7 +91,7 @@ def study(
     engine: str = DEFAULT_ENGINE,
 ) -> list[dict[str, Any]]:
     """One record per (source N, target M, seed): greedy and stochastic success and steps."""
-    from training.study.transfer import transfer
+    from training.study.transfer.rollout import transfer
 
     runs: dict[tuple[int, int], Path] = {}
     for n in units:

@@ -1,7 +1,7 @@
 """The budget-matched study's tables: does anything change at p = N − 1 when no cell is
 decided by its budget?
 
-Reads a sweep run under ``--budget plateau`` (training/study/budget.py) and prints
+Reads a sweep run under ``--budget plateau`` (training/study/sweep/budget.py) and prints
 three markdown tables for docs/results.md:
 
 * per (N, p, encoding, goal): success over the last 10% of each cell's trials, trials
@@ -11,7 +11,7 @@ three markdown tables for docs/results.md:
   ``t90(p + 1) / t90(p)`` of each seed (geometric mean and 95% interval, on logs),
   for every step of the grid; a Markov threshold would show as a step into p = N − 1
   unlike its neighbours;
-* the paired success steps around the threshold (:mod:`training.study.threshold`).
+* the paired success steps around the threshold (:mod:`training.study.sweep.threshold`).
 
     snake-bullet report matched runs/matched/study/results.csv [--figures DIR]
     snake-bullet report matched runs/matched/study/results.csv \
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from training.report.sweep_results import mean_interval
-from training.study.threshold import effects_markdown
+from training.study.sweep.threshold import effects_markdown
 
 Group = tuple[int, str, str]
 

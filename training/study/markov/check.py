@@ -18,8 +18,8 @@ length ``k < P`` is its own observation (the encoder's sentinel code
 Because observations depend on the history, not only the state, the search runs
 over ``(state, last min(t, P) actions)`` pairs; truncation to ``P`` keeps it finite.
 
-The tables of docs/markov_tables.md are :mod:`training.study.markov_tables`; the exact
-row keys of the enumeration are :mod:`training.study.packed_keys`.
+The tables of docs/markov_tables.md are :mod:`training.study.markov.tables`; the exact
+row keys of the enumeration are :mod:`training.study.markov.packed_keys`.
 
 Result (tests/test_markov.py): from a straight start the claim holds exactly when
 the head angle is observed exactly; with 5° regions under the closed-last-region
@@ -39,7 +39,7 @@ from snake_bullet.errors import ConfigError, expected
 from snake_bullet.propagation import PropagationState, ShapeGraph
 from training.learner.config import TaskConfig
 from training.learner.encoding import HistoryCodec, angle_region_edges, bin_index, bin_indices
-from training.study.packed_keys import add_new, pack, sorted_unique
+from training.study.markov.packed_keys import add_new, pack, sorted_unique
 
 #: The paper task's head actions and joint limit (``TaskConfig``'s defaults): the
 #: claim under test is about that task.

@@ -17,7 +17,7 @@ Executors: ``local`` (spawned worker processes, or in-process for one job) and
 ``ray`` (optional dependency; the same cells as Ray tasks, results written by
 the driver, the prefilled cache shipped through the object store).
 
-One cell (its config, its training run, its record) is :mod:`training.study.sweep_cells`;
+One cell (its config, its training run, its record) is :mod:`training.study.sweep.cells`;
 ``results.csv`` and the per-(N, p) summary are :mod:`training.report.sweep_results`.
 """
 
@@ -36,8 +36,8 @@ from snake_bullet.errors import ConfigError, RunDirError, expected
 from snake_bullet.storage import atomic_write_text, check_writable_dir
 from training.learner.config import TrainConfig, diff_configs
 from training.report.sweep_results import BASE_COLUMNS, results_csv
-from training.study.budget import BudgetRule
-from training.study.sweep_cells import (
+from training.study.sweep.budget import BudgetRule
+from training.study.sweep.cells import (
     ALIASING_EPISODES,
     CELL_KEYS,
     Cell,
@@ -48,7 +48,7 @@ from training.study.sweep_cells import (
     run_cell,
     run_cell_caught,
 )
-from training.study.sweep_cost import check_grid
+from training.study.sweep.cost import check_grid
 
 FORMAT = "snake-bullet-sweep"
 VERSION = 1

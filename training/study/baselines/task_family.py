@@ -19,7 +19,7 @@ from typing import Any
 
 from training.learner.assembly import assemble
 from training.learner.config import TrainConfig, body_scale, load_config
-from training.study.gait import pattern_speed
+from training.study.baselines.gait import pattern_speed
 
 #: Centred triangle waves: +k, -2k, +k steps of 5°: amplitude 5k°, period 4k steps.
 TRIANGLES = tuple(tuple([1] * k + [0] * (2 * k) + [1] * k) for k in range(1, 6))
@@ -28,7 +28,8 @@ TRIANGLES = tuple(tuple([1] * k + [0] * (2 * k) + [1] * k) for k in range(1, 6))
 def gait_speeds(
     config: TrainConfig, patterns: Sequence[Sequence[int]] = TRIANGLES, steps: int = 80
 ) -> list[dict[str, Any]]:
-    """:func:`training.study.gait.pattern_speed` of each pattern on the continuous backend."""
+    """:func:`training.study.baselines.gait.pattern_speed` of each pattern on the continuous
+    backend."""
     rows = []
     for pattern in patterns:
         with assemble(config, backend_name="continuous") as parts:

@@ -32,8 +32,8 @@ from training.learners.gait import GAIT_GRID, GaitLearner, GaitParams, gait_roll
 from training.learners.paper import PaperLearner
 from training.learners.random_policy import RandomLearner
 from training.learners.whole_body import MAX_WHOLE_BODY_UNITS, WholeBodyLearner
-from training.study.spaces import space_sizes
-from training.study.sweep import prefill
+from training.study.markov.spaces import space_sizes
+from training.study.sweep.driver import prefill
 
 METHODS = ("proposed", "random", "whole_body", "designed_gait")
 COLUMNS = (
@@ -278,7 +278,7 @@ def _fmt(value: Any, column: str) -> str:
     if column.startswith("success_rate"):
         return f"{value:.2%}" if 0 < value < 0.01 else f"{value:.1%}"
     if column == "q_table_bytes":
-        from training.study.spaces import format_bytes
+        from training.study.markov.spaces import format_bytes
 
         return format_bytes(int(value))
     if isinstance(value, int) and not isinstance(value, bool):

@@ -1,4 +1,5 @@
-"""The aliasing tables of docs/markov_tables.md, from :func:`training.study.markov.markov_check`.
+"""The aliasing tables of docs/markov_tables.md, from
+:func:`training.study.markov.check.markov_check`.
 
 Regenerate with ``snake-bullet report markov-tables > docs/markov_tables.md``.
 """
@@ -7,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from training.study.markov import DEFAULT_SAMPLES, TABLE_MAX_UNITS, markov_check
+from training.study.markov.check import DEFAULT_SAMPLES, TABLE_MAX_UNITS, markov_check
 
 
 def _table(title: str, units: Sequence[int], pasts: Sequence[int], **kwargs: object) -> list[str]:

@@ -24,7 +24,7 @@ from snake_bullet.propagation import ShapeGraph
 from training.learner.config import TrainConfig
 from training.learner.policy import boltzmann_choice
 from training.learner.qtable import QTable
-from training.study.transfer import rollouts
+from training.study.transfer.rollout import rollouts
 
 
 def aliasing_counts(pairs: set[tuple[int, int]]) -> dict[str, Any]:

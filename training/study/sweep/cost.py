@@ -16,7 +16,7 @@ Checked before any cell, pre-fill or file (cheap checks before expensive work):
 * **steps**: the worst case (every trial runs to its cap) is reported, and refused above
   :data:`MAX_AGENT_STEPS`;
 * **learning time**: the expected agent steps (each cell's predicted trials under the
-  sweep's budget rule, :meth:`~training.study.budget.BudgetRule.predicted_trials`, at
+  sweep's budget rule, :meth:`~training.study.sweep.budget.BudgetRule.predicted_trials`, at
   :data:`STEPS_PER_TRIAL`) at :data:`KERNEL_STEPS_PER_S` per job, refused above
   :data:`MAX_LEARN_HOURS`; the worst case (every cell to its cap) is reported beside it.
 """
@@ -34,7 +34,7 @@ from snake_bullet.propagation import reachable_pair_count
 from training.learner.assembly import should_prefill
 from training.learner.config import TrainConfig
 from training.learner.encoding import StateEncoder
-from training.study.budget import BudgetRule
+from training.study.sweep.budget import BudgetRule
 
 MAX_CELLS = 100_000
 #: A grid whose worst-case physics takes longer than this (wall hours over its jobs) is

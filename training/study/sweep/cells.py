@@ -26,8 +26,8 @@ from training.learner.config import TrainConfig
 from training.learner.metrics import history_metrics, outcome_counts, success_curve
 from training.learner.task import OUTCOMES, SUCCESS
 from training.study.axes import apply_axes, check_axis
-from training.study.budget import BudgetRule, settle_columns
-from training.study.sweep_cost import check_cell_count
+from training.study.sweep.budget import BudgetRule, settle_columns
+from training.study.sweep.cost import check_cell_count
 
 #: Per-cell keys; everything else in the config is shared by the whole sweep.
 CELL_KEYS = ("robot.units", "encoding.past", "learning.seed", "learning.trials")
@@ -166,13 +166,13 @@ def run_cell(
 
     ``base`` is :func:`base_mapping` of the sweep config (a plain mapping, so the
     call pickles cheaply to worker processes and Ray tasks).  ``budget`` is the sweep's
-    :class:`~training.study.budget.BudgetRule` as a mapping (default: fixed); under
+    :class:`~training.study.sweep.budget.BudgetRule` as a mapping (default: fixed); under
     ``plateau`` the cell's trial count is its cap.  After training, the final
     table's visited aliasing is measured over ``aliasing_episodes`` Boltzmann trials
-    (:mod:`training.study.aliasing`).
+    (:mod:`training.study.sweep.aliasing`).
     """
     from training.learner.trainer import Trainer
-    from training.study.aliasing import visited_aliasing
+    from training.study.sweep.aliasing import visited_aliasing
 
     start = time.perf_counter()
     config = cell.config(base_config(base))
