@@ -191,7 +191,7 @@ def part_scaling(
                             note = " (budget)"
                             break
                     backend = trainer.backend
-                    reached = len(backend.memo)  # type: ignore[attr-defined]
+                    reached = len(backend.resolved)  # type: ignore[attr-defined]
                     couples = len(reached_couples(backend))
                     simulated = backend.primitives_simulated
                     done = len(trainer.history)
@@ -211,7 +211,7 @@ def reached_couples(backend: object) -> set:
 
     graph, actions = backend.graph, len(backend.graph.actions)  # type: ignore[attr-defined]
     couples = set()
-    for key in backend.memo:  # type: ignore[attr-defined]
+    for key in backend.resolved:  # type: ignore[attr-defined]
         node, action = divmod(key, actions)
         pair = (graph.states[node].angles, graph.states[graph.successors(node)[action]].angles)
         couples.add(canonical_pair(pair)[0])

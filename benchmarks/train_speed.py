@@ -89,7 +89,7 @@ def inlined_reference(trainer: Trainer, count: int) -> None:
     graph = trainer.graph
     successors, nxt, states, root = graph.successors, graph.next, graph.states, graph.root
     transition = trainer.backend.transition
-    memo_get = trainer.backend.memo.get  # type: ignore[attr-defined]
+    memo_get = trainer.backend.resolved.get  # type: ignore[attr-defined]
     cos, sin, atan2, hypot, exp, degrees = (
         math.cos,
         math.sin,

@@ -117,8 +117,9 @@ class CachedBackend:
         self, cache: PrimitiveCache, graph: ShapeGraph, ondemand: OnDemand | None = None
     ) -> None:
         self.cache, self.graph, self.ondemand = cache, graph, ondemand
-        #: (node * n_actions + action) -> displacement, for the readable path's repeats.
-        self.memo: dict[int, Pose] = {}
+        #: (node * n_actions + action) -> displacement, resolved once per pair for the
+        #: readable path's repeats (the cache itself keys by shapes, not graph nodes).
+        self.resolved: dict[int, Pose] = {}
         self._actions = len(graph.actions)
 
     def begin_trial(self) -> None:
@@ -126,7 +127,7 @@ class CachedBackend:
 
     def transition(self, node: int, action: int) -> Pose:
         key = node * self._actions + action
-        delta = self.memo.get(key)
+        delta = self.resolved.get(key)
         if delta is None:
             succ = self.graph.successors(node)[action]
             state = self.graph.states[node]
@@ -134,17 +135,17 @@ class CachedBackend:
             if self.ondemand is not None:
                 self.ondemand.ensure(state, pair)
             delta = self.cache.get(*pair)
-            self.memo[key] = delta
+            self.resolved[key] = delta
         return delta
 
     def known(self, node: int, action: int) -> Pose | None:
         key = node * self._actions + action
-        delta = self.memo.get(key)
+        delta = self.resolved.get(key)
         if delta is None:
             state, succ = self.graph.states[node], self.graph.successors(node)[action]
             delta = self.cache.peek(state.angles, self.graph.states[succ].angles)
             if delta is not None:
-                self.memo[key] = delta
+                self.resolved[key] = delta
         return delta
 
     @property

@@ -27,13 +27,13 @@ from training.study.baselines.comparison import (
 )
 from training.study.baselines.gait import periodic_gait_speeds
 from training.study.markov.spaces import space_sizes
-from training.study.sweep.driver import prefill
+from training.study.sweep.driver import prefill_each
 
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory: pytest.TempPathFactory) -> str:
     directory = tmp_path_factory.mktemp("primitives")
-    prefill(load_config(**{"robot.units": 2}), [2], str(directory), jobs=1, progress=False)
+    prefill_each(load_config(**{"robot.units": 2}), [2], str(directory), jobs=1, progress=False)
     return str(directory)
 
 

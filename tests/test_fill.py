@@ -232,7 +232,7 @@ def test_an_on_demand_run_equals_a_prefilled_run(tmp_path, units, jobs, lookahea
                 od.graph.states[k // 2].angles,
                 od.graph.states[od.graph.successors(k // 2)[k % 2]].angles,
             )
-            for k in od.backend.memo  # type: ignore[attr-defined]
+            for k in od.backend.resolved  # type: ignore[attr-defined]
         }
         ondemand = od.backend.ondemand  # type: ignore[attr-defined]
     assert od.history == pre.history

@@ -377,7 +377,7 @@ def test_lazy_misses_equal_a_prefilled_table():
     for node, action, _ in list(full.graph.edges()):
         full_backend.transition(node, action)
     loop = CompiledLoop(full.config, full.graph, full.encoder, full_backend)
-    loop.prefill()
+    loop.load_all_pairs()
     full._loop = loop
     full.run_trials(300)
     assert loop.stops <= 3  # only new uniform blocks

@@ -741,9 +741,11 @@ class CompiledLoop:
             self._logits_of, self._block_logits = draws, block_logits(draws)
         return self._block_logits
 
-    def prefill(self) -> None:
+    def load_all_pairs(self) -> None:
         """Expand the whole graph and ask the backend every in-limit pair up front (tests and
-        benchmarks compare this with the lazy fill; training never needs it)."""
+        benchmarks compare this with the lazy loading; training never needs it).  Not a
+        cache prefill: that simulates primitives (:func:`snake_bullet.cache.fill.prefill`);
+        this copies a backend's answers into the kernel's arrays."""
         self.graph.expand_all()
         self._grow(len(self.graph))
         for node, row in enumerate(self.graph.next):

@@ -33,7 +33,7 @@ from training.learners.paper import PaperLearner
 from training.learners.random_policy import RandomLearner
 from training.learners.whole_body import MAX_WHOLE_BODY_UNITS, WholeBodyLearner
 from training.study.markov.spaces import space_sizes
-from training.study.sweep.driver import prefill
+from training.study.sweep.driver import prefill_each
 
 METHODS = ("proposed", "random", "whole_body", "designed_gait")
 COLUMNS = (
@@ -250,7 +250,7 @@ def run_baselines(
     """
     rows: list[dict[str, Any]] = []
     units = config.robot.units
-    prefill(config, [units], cache_dir, jobs=jobs, progress=progress, notify=notify)
+    prefill_each(config, [units], cache_dir, jobs=jobs, progress=progress, notify=notify)
     notify(f"proposed N={units}, {config.learning.trials} trials")
     rows.append(run_proposed(config, cache_dir))
     notify(f"random N={units}, {config.learning.trials} trials")
@@ -264,7 +264,7 @@ def run_baselines(
         small = config.replace(
             **{"robot.units": n, "learning.trials": whole_body_trials, "encoding.past": n - 1}
         )
-        prefill(small, [n], cache_dir, jobs=jobs, progress=progress, notify=notify)
+        prefill_each(small, [n], cache_dir, jobs=jobs, progress=progress, notify=notify)
         notify(f"whole-body N={n}, {whole_body_trials} trials")
         rows.append(run_whole_body(small, cache_dir))
         notify(f"proposed N={n}, {whole_body_trials} trials")

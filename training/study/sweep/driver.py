@@ -222,7 +222,9 @@ class Sweep:
     def prefill(self, cells: Sequence[Cell]) -> dict[int, int]:
         """Fill each N's cache once with every reachable pair; returns simulated counts."""
         units = sorted({c.units for c in cells})
-        return prefill(self.config, units, self.cache_dir, self.jobs, self.progress, self.notify)
+        return prefill_each(
+            self.config, units, self.cache_dir, self.jobs, self.progress, self.notify
+        )
 
     # -- running --------------------------------------------------------------------
     def run(self) -> list[dict[str, Any]]:
@@ -345,7 +347,7 @@ class Sweep:
         return cache.path.read_bytes() if cache.path.exists() else None
 
 
-def prefill(
+def prefill_each(
     config: TrainConfig,
     units: Iterable[int],
     cache_dir: str | None = None,
