@@ -139,7 +139,7 @@ class Episode:
         self.history = self.encoder.history.push(*self.history, action)
         result = self.task.judge(before, self.pose)
         if result.outcome is None and self.steps >= self.max_steps:
-            return timed_out()
+            return timed_out(result)
         return result
 
 

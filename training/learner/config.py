@@ -44,6 +44,11 @@ GOAL_SCALINGS = ("fixed", "body")
 #: trial (about 100 MB here); ``--trials 1000000000`` used to start a run of weeks whose
 #: history could not fit in memory.
 MAX_TRIALS = 2_000_000
+#: Waypoints must lie within ±this (metres) of the origin on both axes: a stated arena,
+#: beyond which a typo (``3000`` for ``3.0``) would start a run that cannot succeed.
+ARENA_HALF_WIDTH_M = 25.0
+#: Most waypoints of one sequence (fixed or random).
+MAX_WAYPOINTS = 100
 
 
 def _finite(name: str, value: object) -> float:
@@ -134,6 +139,19 @@ class TaskConfig:
     goal_scaling: str = "fixed"
     reference_units: int = 9
     reference_goal: tuple[float, ...] = ()
+    # -- the task family (issue 27); ``None`` keeps them out of the TOML and the digest --
+    #: ``waypoints``: a fixed sequence of (x, y) goals, each reached within ``goal_radius``.
+    waypoints: tuple[tuple[float, float], ...] | None = None
+    #: ``waypoints``: instead, this many random goals drawn from the episode's rng.
+    waypoint_count: int | None = None
+    #: Random waypoints: each this far (m) from the previous one (default 2.0) ...
+    waypoint_spacing_m: float | None = None
+    #: ... at a bearing within ±this (degrees) of the previous leg's (default 45).
+    waypoint_turn_deg: float | None = None
+    #: ``forward``: the direction (dx, dy) to travel along (default: the start heading).
+    direction: tuple[float, float] | None = None
+    #: ``forward``: reward per metre of head progress along ``direction`` (default 100).
+    forward_reward_per_m: float | None = None
 
     def __post_init__(self) -> None:
         if self.goal_scaling not in GOAL_SCALINGS:
@@ -193,6 +211,95 @@ class TaskConfig:
         for name in ("reward_goal", "penalty_direction", "penalty_joint"):
             _finite(f"task.{name}", getattr(self, name))
         _int("task.max_steps", self.max_steps, 1, MAX_STEPS)
+        self._check_family()
+
+    def _check_family(self) -> None:
+        """The keys of the waypoints and forward tasks: set only for their task, each
+        checked (empty, NaN, beyond the arena, zero length) before any physics."""
+        own = {
+            "waypoints": ("waypoints", "waypoint_count", "waypoint_spacing_m", "waypoint_turn_deg"),
+            "forward": ("direction", "forward_reward_per_m"),
+        }
+        for task, keys in own.items():
+            for key in keys:
+                if getattr(self, key) is not None and self.name != task:
+                    raise ConfigError(
+                        expected(f"task.{key}", f"unset unless task.name = {task!r}", self.name)
+                    )
+        if self.name == "waypoints":
+            self._check_waypoints()
+        if self.direction is not None:
+            _sequence("task.direction", self.direction)
+            if len(self.direction) != 2:
+                raise ConfigError(expected("task.direction", "(dx, dy)", self.direction))
+            dx, dy = (_finite(f"task.direction[{i}]", v) for i, v in enumerate(self.direction))
+            if math.hypot(dx, dy) == 0.0:
+                raise ConfigError(expected("task.direction", "a non-zero length", self.direction))
+            object.__setattr__(self, "direction", (dx, dy))
+        if self.forward_reward_per_m is not None:
+            _finite("task.forward_reward_per_m", self.forward_reward_per_m)
+
+    def _check_waypoints(self) -> None:
+        fixed, count = self.waypoints, self.waypoint_count
+        if (fixed is None) == (count is None):
+            raise ConfigError(
+                "task.waypoints: set exactly one of task.waypoints (a fixed sequence) and "
+                "task.waypoint_count (random ones) when task.name = 'waypoints'"
+            )
+        bound = ARENA_HALF_WIDTH_M
+        if fixed is not None:
+            _sequence("task.waypoints", fixed)
+            if not 1 <= len(fixed) <= MAX_WAYPOINTS:
+                raise ConfigError(
+                    expected("task.waypoints", f"1 to {MAX_WAYPOINTS} (x, y) points", list(fixed))
+                )
+            points = []
+            for i, point in enumerate(fixed):
+                if not isinstance(point, tuple | list) or len(point) != 2:
+                    raise ConfigError(expected(f"task.waypoints[{i}]", "(x, y)", point))
+                x, y = (_finite(f"task.waypoints[{i}]", v) for v in point)
+                if max(abs(x), abs(y)) > bound:
+                    raise ConfigError(
+                        expected(f"task.waypoints[{i}]", f"within the arena ±{bound:g} m", point)
+                    )
+                points.append((x, y))
+            x0, y0, _ = self.start
+            if math.hypot(points[0][0] - x0, points[0][1] - y0) <= self.goal_radius:
+                raise ConfigError(
+                    expected(
+                        "task.waypoints[0]",
+                        f"farther than goal_radius = {self.goal_radius} m from the start",
+                        fixed[0],
+                    )
+                )
+            object.__setattr__(self, "waypoints", tuple(points))
+            return
+        _int("task.waypoint_count", count, 1, MAX_WAYPOINTS)
+        spacing = self.waypoint_spacing_m
+        if spacing is not None and not _finite("task.waypoint_spacing_m", spacing) > 0:
+            raise ConfigError(expected("task.waypoint_spacing_m", "> 0", spacing))
+        turn = self.waypoint_turn_deg
+        if turn is not None and not 0 <= _finite("task.waypoint_turn_deg", turn) <= 180:
+            raise ConfigError(expected("task.waypoint_turn_deg", "in [0, 180]", turn))
+        reach = math.hypot(*self.start[:2]) + count * self.spacing_m  # type: ignore[operator]
+        if reach > bound:
+            raise ConfigError(
+                expected(
+                    "task.waypoint_count",
+                    f"count × spacing within the arena ±{bound:g} m",
+                    f"{count} × {self.spacing_m:g} m",
+                )
+            )
+
+    @property
+    def spacing_m(self) -> float:
+        """Random waypoints' spacing (``waypoint_spacing_m``, default 2.0 m)."""
+        return 2.0 if self.waypoint_spacing_m is None else float(self.waypoint_spacing_m)
+
+    @property
+    def turn_deg(self) -> float:
+        """Random waypoints' largest bearing change (``waypoint_turn_deg``, default 45°)."""
+        return 45.0 if self.waypoint_turn_deg is None else float(self.waypoint_turn_deg)
 
     @property
     def start_pose(self) -> tuple[float, float, float]:

@@ -94,9 +94,13 @@ def judge(task: TaskConfig, pose: Pose) -> StepResult:
     return StepResult(0.0, None, dict(_NO_TERMS))
 
 
-def timed_out() -> StepResult:
-    """A trial that reached its step cap: no reward, outcome ``TIMEOUT``."""
-    return StepResult(0.0, TIMEOUT, dict(_NO_TERMS))
+def timed_out(last: StepResult | None = None) -> StepResult:
+    """A trial that reached its step cap: outcome ``TIMEOUT``, with the reward of its
+    last move (0 in the paper's task, where every nonzero reward ends the trial; a
+    waypoint or a forward step on the last move keeps its reward)."""
+    if last is None:
+        return StepResult(0.0, TIMEOUT, dict(_NO_TERMS))
+    return StepResult(last.reward, TIMEOUT, last.terms)
 
 
 class ReachTask:
@@ -123,8 +127,24 @@ class ReachTask:
         return joint_blocked(self.config)
 
 
+def _waypoints(config: TrainConfig) -> Task:
+    from training.learner.family import WaypointsTask  # the family imports this module
+
+    return WaypointsTask(config)
+
+
+def _forward(config: TrainConfig) -> Task:
+    from training.learner.family import ForwardTask
+
+    return ForwardTask(config)
+
+
 #: Task name -> how to build it from a run's config (``task.name``, ``train --task``).
-TASKS: dict[str, Callable[[TrainConfig], Task]] = {"reach": lambda config: ReachTask(config.task)}
+TASKS: dict[str, Callable[[TrainConfig], Task]] = {
+    "reach": lambda config: ReachTask(config.task),
+    "waypoints": _waypoints,
+    "forward": _forward,
+}
 #: Tasks whose rules the compiled trial loop carries (tested bit for bit against the task).
 COMPILED_TASKS = ("reach",)
 

@@ -31,6 +31,11 @@ from training.learner.qtable import QTable
 from training.learner.task import COMPILED_TASKS, OUTCOMES, TERMINAL, TIMEOUT
 
 
+def task_generator(seed: int) -> np.random.Generator:
+    """The generator of a task's random starts for run seed ``seed`` (its own stream)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 27])))
+
+
 class Trainer:
     """Owns the Q-table, the RNG, the propagation graph and a backend."""
 
@@ -59,6 +64,9 @@ class Trainer:
             self.encoder.n_states, len(config.task.actions_deg), config.learning.qtable_budget_mb
         )
         self.rng = np.random.Generator(np.random.PCG64(config.learning.seed))
+        #: A task's random starts (random waypoints): a stream of its own, so the learner's
+        #: uniforms, and with them every reach history, are untouched by it.
+        self.task_rng = task_generator(config.learning.seed)
         self._draws = np.zeros(0, dtype=np.float64)
         self._draw_index = 0
         #: The generator's state just before it drew ``_draws`` (the checkpoint keeps
@@ -144,7 +152,7 @@ class Trainer:
             if self.stop_requested:
                 break
             if self._episode is None:  # the constructor resets: it begins the first trial
-                self._episode = task = self.parts.episode()
+                self._episode = task = self.parts.episode(rng=self.task_rng)
                 s = task.state()
             else:
                 task = self._episode
@@ -175,7 +183,7 @@ class Trainer:
     # -- evaluation ---------------------------------------------------------------
     def greedy_rollout(self, max_steps: int | None = None) -> dict[str, Any]:
         """Roll out argmax-Q from the start; returns the path, shapes and outcome."""
-        task = self.parts.episode()
+        task = self.parts.episode(rng=task_generator(self.config.learning.seed))
         limit = max_steps or self.config.task.max_steps
         poses, shapes, actions = [task.pose], [task.angles], []
         outcome = TIMEOUT
@@ -207,6 +215,7 @@ class Trainer:
             "block_rng": self._block_state,
             "draw_index": self._draw_index,
             "rng": self.rng.bit_generator.state,
+            "task_rng": self.task_rng.bit_generator.state,
             "trials_done": len(self.history),
             "config_digest": self.config.digest(exclude_trials=True),
             # What the digest covers, so a mismatch can name its keys (training/run.py).
@@ -240,3 +249,5 @@ class Trainer:
                 )
         self._draw_index = int(meta["draw_index"])
         self.rng.bit_generator.state = meta["rng"]
+        if meta.get("task_rng") is not None:  # absent from checkpoints before the family
+            self.task_rng.bit_generator.state = meta["task_rng"]
