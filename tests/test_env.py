@@ -18,7 +18,7 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
 import snake_bullet  # noqa: F401  (registers the envs)
 from snake_bullet.backends import make_backend
-from snake_bullet.envs import ENVS, register_envs
+from snake_bullet.envs import ENVS, TASK_ENVS, register_envs
 from snake_bullet.errors import ConfigError
 from snake_bullet.rollout import bouncing_gait
 from training.envs.reach import ReachEnv
@@ -110,7 +110,7 @@ def test_check_env_with_its_defaults_on_a_headless_machine(cache_dir, monkeypatc
     is not listed here), while ``render_mode="human"`` is still refused in one line."""
     monkeypatch.delenv("DISPLAY", raising=False)
     ids = [e for e in gymnasium.registry if e.startswith("SnakeBullet/")]
-    assert ids == [e[0] for e in ENVS]
+    assert ids == [e[0] for e in ENVS + TASK_ENVS]
     for env_id in ids:
         env = gymnasium.make(env_id, units=UNITS, cache_dir=cache_dir)
         try:

@@ -112,8 +112,9 @@ def test_random_waypoints_are_drawn_from_the_episode_rng():
     assert first == again and other != first[1]
     for a, b in zip(((0.0, 0.0), *first[1]), first[1], strict=False):
         assert math.isclose(math.dist(a, b), 1.0)
+    task.reset(None)
     with pytest.raises(ConfigError, match="rng"):
-        task.reset(None)
+        task.observe((0.0, 0.0, 0.0))
     assert draw_waypoints((0.0, 0.0, math.pi), 1, 2.0, 0.0, np.random.default_rng(0)) == (
         (-2.0, 2.0 * math.sin(math.pi)),
     )

@@ -20,6 +20,15 @@ def _number(text: str, kind: type) -> float | int:
     return value
 
 
+def task_name(text: str) -> str:
+    """``--task``: a name of the task table (imported only when the option is given)."""
+    from training.learner.task import TASKS
+
+    if text not in TASKS:
+        raise argparse.ArgumentTypeError(f"expected one of {', '.join(TASKS)}, got {text!r}")
+    return text
+
+
 def positive_int(text: str) -> int:
     value = int(_number(text, int))
     if value < 1:

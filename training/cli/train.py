@@ -12,6 +12,7 @@ from training.cli._types import (
     config_file,
     engine_installed,
     nonnegative_int,
+    task_name,
     trial_count,
     unit_count,
     worker_count,
@@ -74,6 +75,12 @@ def add_parser(sub: Any) -> None:
         help="; ".join(f"{r.name}: {r.summary}" for r in LEARNERS.values())
         + f" (default {DEFAULT_LEARNER})",
     )
+    p.add_argument(
+        "--task",
+        type=task_name,
+        help="reach (the paper's), waypoints or forward; without --config its file in "
+        "training/configs/ gives the defaults (docs/tasks.md)",
+    )
     p.add_argument("--trials", type=trial_count, help="number of trials")
     p.add_argument("--seed", type=nonnegative_int, help="RNG seed")
     p.add_argument(
@@ -116,6 +123,10 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out
     if args.resume and out and args.config is None and (Path(out) / "config.toml").is_file():
         args.config = str(Path(out) / "config.toml")
+    if args.task is not None and args.config is None:
+        from training.learner.config import task_config_file
+
+        args.config = str(task_config_file(args.task))
     config = config_from_args(
         args,
         **{
@@ -124,8 +135,13 @@ def _run(args: argparse.Namespace) -> int:
             "learning.checkpoint_every": args.checkpoint_every,
         },
     )
+    if args.task is not None and config.task.name != args.task:
+        from snake_bullet.errors import ConfigError
+
+        raise ConfigError(f"--task {args.task}: the config's task.name is {config.task.name!r}")
     if out is None:
-        out = f"runs/N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
+        tag = "" if config.task.name == "reach" else f"{config.task.name}-"
+        out = f"runs/{tag}N{config.robot.units}-p{config.encoding.past}-s{config.learning.seed}"
     del load_config
     # Only now: the learner pulls in numba (~0.2 CPU-s), which a refused config never needs.
     from training.run import Interrupted, check_train_feasible, train, train_learner

@@ -149,6 +149,13 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
     """
 
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 2}  # noqa: RUF012
+    #: The task of :data:`training.learner.task.TASKS` this env steps (a subclass per task).
+    task_name = "reach"
+
+    @classmethod
+    def default_config(cls) -> TrainConfig:
+        """The run's parameters when no ``config`` is given: the paper's."""
+        return TrainConfig()
 
     def __init__(
         self,
@@ -205,7 +212,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         ):
             if value is not None:
                 overrides[key] = value
-        base = config if config is not None else TrainConfig()
+        base = config if config is not None else self.default_config()
+        if base.task.name != self.task_name:
+            raise ConfigError(expected("config.task.name", repr(self.task_name), base.task.name))
         #: The run's parameters.  ``task.max_steps`` is not used: truncation is the
         #: TimeLimit wrapper's or ``max_episode_steps``'s.
         self.config = base.replace(**overrides) if overrides else base
@@ -250,7 +259,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.encoder = parts.encoder
         try:
             # The task never times out by itself: truncation is the wrapper's, or ours.
-            self.task = parts.episode(max_steps=_NO_CAP)
+            self.task = parts.episode(max_steps=_NO_CAP, rng=self.np_random)
         except BaseException:
             parts.close()
             raise
@@ -281,7 +290,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         ``is_success``, plus the outcome and the reward terms on a step that ends the
         episode (on every other step the terms are all 0: each nonzero reward ends it)."""
         success = outcome == SUCCESS
-        if self.info_mode == "minimal" and outcome is None:
+        if self.info_mode == "minimal" and outcome is None and not any(terms.values()):
             return {"is_success": success}
         info: dict[str, Any] = {
             "reward_goal": terms["goal"],
@@ -290,6 +299,8 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             "outcome": None if outcome is None else OUTCOMES[outcome],
             "is_success": success,
         }
+        if "forward" in terms:  # the forward task's progress reward
+            info["reward_forward"] = terms["forward"]
         if self.info_mode == "full":
             info["state"] = self.task.state()
             info["distance"] = distance
@@ -297,6 +308,9 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             info["pose"] = self.task.pose
             info["angles"] = self.task.angles
             info["steps"] = self.task.steps
+            reached = getattr(self.task.task, "reached", None)
+            if reached is not None:  # the waypoints task
+                info["waypoints_reached"] = reached
         return info
 
     # -- the Gymnasium API --------------------------------------------------------------
@@ -307,6 +321,7 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
         if self.task is None:  # closed: open what close() released
             self._open_task()
         else:
+            self.task.rng = self.np_random  # a task's random start (waypoints) is the seed's
             self.task.reset()
         self._needs_reset = False
         if self._renderer is not None:
@@ -361,10 +376,11 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
             start = body_segments(
                 cfg.task.start_pose, cfg.task.shape(cfg.robot.units), self.spec_unit.link_length
             )
-            self._frame_points = [p for seg in start for p in seg]
-            self._frame_points += goal_points(cfg.task.goal, r)
+            goal, points = self._marks()
+            self._frame_points = [p for seg in start for p in seg] + points
+            self._frame_points += goal_points(goal, r)
             common: dict[str, Any] = {
-                "goal": cfg.task.goal,
+                "goal": goal,
                 "goal_radius": r,
                 "width": self.width,
                 "height": self.height,
@@ -387,6 +403,10 @@ class ReachEnv(gymnasium.Env[np.ndarray, np.int64]):
                     **common,
                 )
         return self._renderer
+
+    def _marks(self) -> tuple[tuple[float, float] | None, list[tuple[float, float]]]:
+        """The goal disc to draw (or ``None``) and further points the overview frames."""
+        return self.config.task.goal, []
 
     @property
     def viewer(self) -> Any:

@@ -552,6 +552,11 @@ class TrainConfig:
         return dataclasses.replace(self, task=task)
 
 
+def task_config_file(name: str) -> Path:
+    """The config file of task ``name`` (``train --task``): its defaults."""
+    return CONFIG_DIR / ("paper.toml" if name == "reach" else f"{name}.toml")
+
+
 def load_config(path: str | os.PathLike[str] | None = None, **overrides: Any) -> TrainConfig:
     """Load a TOML config (``None`` → the paper's defaults) and apply dotted overrides."""
     data = load_toml(path) if path is not None else {}

@@ -69,22 +69,24 @@ class WaypointsTask:
         self.reached = 0  # waypoints reached this trial
 
     def reset(self, rng: np.random.Generator | None = None) -> Pose:
+        """The start pose; random waypoints are drawn from ``rng`` (without one, as when
+        a backend only asks where trials start, none are drawn until one is given)."""
         task = self.config
         if task.waypoints is None:
-            if rng is None:
-                raise ConfigError(
-                    "task.waypoint_count: random waypoints are drawn from the episode's rng, "
-                    "and none was given (pass rng= to Episode)"
-                )
-            count = task.waypoint_count or 0
-            self.targets = draw_waypoints(
-                task.start_pose, count, task.spacing_m, task.turn_deg, rng
-            )
+            self.targets = ()
+            if rng is not None:
+                count, spacing, turn = task.waypoint_count or 0, task.spacing_m, task.turn_deg
+                self.targets = draw_waypoints(task.start_pose, count, spacing, turn, rng)
         self.index = self.reached = 0
         return task.start_pose
 
     @property
     def target(self) -> tuple[float, float]:
+        if not self.targets:
+            raise ConfigError(
+                "task.waypoint_count: random waypoints are drawn from the episode's rng, "
+                "and none was given (pass rng= to Episode)"
+            )
         return self.targets[self.index]
 
     def observe(self, pose: Pose) -> tuple[float, float]:
