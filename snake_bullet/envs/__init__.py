@@ -30,7 +30,11 @@ TASK_ENVS: tuple[tuple[str, str, int], ...] = (
     ("SnakeBullet/Waypoints-v0", "training.envs.family:WaypointsEnv", 400),
 )
 #: The batched vector env of every id above (all their tasks are pure).
-VECTOR_ENTRY_POINT = "training.envs.vector:TaskVectorEnv"
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    "SnakeBullet/Reach-v0": "training.envs.vector:ReachVectorEnv",
+    "SnakeBullet/Forward-v0": "training.envs.vector:ForwardVectorEnv",
+    "SnakeBullet/Waypoints-v0": "training.envs.vector:WaypointsVectorEnv",
+}
 
 
 def register_envs() -> None:
@@ -43,7 +47,7 @@ def register_envs() -> None:
             gymnasium.register(
                 id=env_id,
                 entry_point=entry_point,
-                vector_entry_point=VECTOR_ENTRY_POINT,
+                vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
                 max_episode_steps=max_episode_steps,
             )
 
