@@ -114,6 +114,9 @@ RULE_READERS = {
     "training/learner/trainer.py",
 }
 RULE_READERS |= {"training/learner/kernel.py"}
+# The task family's own rules (waypoints reuse the paper's penalties), and the vector env's
+# copy of them for its compiled step, checked bit for bit against the tasks.
+RULE_READERS |= {"training/learner/family.py", "training/envs/vector.py"}
 
 
 def test_only_the_task_reads_the_reward_rules() -> None:
