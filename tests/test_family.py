@@ -1,4 +1,5 @@
-"""The task family of issue 27: the waypoints and forward tasks' rules, their configs'
+"""(Each "Aimed at" names a mutation the test is meant to catch, not yet tried.)
+The task family of issue 27: the waypoints and forward tasks' rules, their configs'
 refusals, and a learner trained on each (a kinematic fake backend: fast and exact)."""
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def _forward(**overrides: object) -> TrainConfig:
 
 # -- configs ---------------------------------------------------------------------------
 def test_the_task_configs_load_and_the_paper_config_is_unchanged():
-    """Mutation caught: a family key defaulting to a value (it would enter the paper's TOML
+    """Aimed at: a family key defaulting to a value (it would enter the paper's TOML
     and its digest)."""
     assert load_config(CONFIG_DIR / "waypoints.toml").task.waypoints[-1] == (0.0, 0.0)
     assert load_config(CONFIG_DIR / "waypoints_random.toml").task.waypoint_count == 3
@@ -59,7 +60,7 @@ def test_the_task_configs_load_and_the_paper_config_is_unchanged():
     ],
 )
 def test_bad_waypoints_are_refused_in_one_line(overrides, message):
-    """Mutation caught: dropping any one of the checks of ``TaskConfig._check_waypoints``."""
+    """Aimed at: dropping any one of the checks of ``TaskConfig._check_waypoints``."""
     with pytest.raises(ConfigError) as err:
         _waypoints(**overrides)
     assert message in str(err.value) and "\n" not in str(err.value)
@@ -67,7 +68,7 @@ def test_bad_waypoints_are_refused_in_one_line(overrides, message):
 
 @pytest.mark.parametrize("direction", [[0.0, 0.0], [math.nan, 1.0], [1.0]])
 def test_a_bad_forward_direction_is_refused(direction):
-    """Mutation caught: the zero-length check removed."""
+    """Aimed at: the zero-length check removed."""
     with pytest.raises(ConfigError, match=r"task\.direction"):
         _forward(**{"task.direction": direction})
 
@@ -75,7 +76,7 @@ def test_a_bad_forward_direction_is_refused(direction):
 # -- waypoints -------------------------------------------------------------------------
 def test_waypoints_pay_each_goal_and_succeed_at_the_last():
     """The head moves 0.1 m along −x each step: (−1, 0) is reached, the next (−1, 1)
-    appears, and the snake that cannot turn leaves its view.  Mutation caught: the
+    appears, and the snake that cannot turn leaves its view.  Aimed at: the
     index not advanced (the first waypoint paid every step), or the last one not final."""
     config = _waypoints(**{"task.waypoints": ((-1.0, 0.0), (-1.8, 0.0))})
     with assemble(config, backend=constant_backend((0.1, 0.0, 0.0), pure=True)) as parts:
@@ -100,7 +101,7 @@ def test_a_new_waypoint_out_of_view_is_the_direction_penalty():
 
 
 def test_random_waypoints_are_drawn_from_the_episode_rng():
-    """Same seed, same sequence; another seed, another.  Mutation caught: drawing from
+    """Same seed, same sequence; another seed, another.  Aimed at: drawing from
     the global RNG, or once per task instead of once per trial."""
     config = _waypoints(
         **{"task.waypoints": None, "task.waypoint_count": 3, "task.waypoint_spacing_m": 1.0}
@@ -133,7 +134,7 @@ def test_a_learner_trains_on_waypoints_within_seconds():
 
 
 def test_random_waypoint_runs_repeat_and_resume_the_task_stream():
-    """Mutation caught: the task rng not in the checkpoint (a resumed run differs)."""
+    """Aimed at: the task rng not in the checkpoint (a resumed run differs)."""
     config = _waypoints(
         **{"task.waypoints": None, "task.waypoint_count": 2, "task.waypoint_spacing_m": 1.0}
     )
@@ -150,7 +151,7 @@ def test_random_waypoint_runs_repeat_and_resume_the_task_stream():
 
 # -- forward ---------------------------------------------------------------------------
 def test_forward_pays_progress_along_the_direction_and_never_ends_early():
-    """Mutation caught: progress along the heading instead of the direction, or the last
+    """Aimed at: progress along the heading instead of the direction, or the last
     step's reward lost at the step cap."""
     config = _forward(**{"task.direction": (-1.0, 1.0), "task.max_steps": 10})
     with assemble(config, backend=constant_backend((0.1, 0.0, 0.0), pure=True)) as parts:

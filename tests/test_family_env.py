@@ -25,7 +25,7 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 
 def test_each_task_is_registered_with_its_config_cap():
-    """Mutation caught: Forward-v0 registered with Reach's 400-step cap."""
+    """Aimed at: Forward-v0 registered with Reach's 400-step cap."""
     assert {e[0]: e[2] for e in TASK_ENVS} == {IDS["forward"]: 100, IDS["waypoints"]: 400}
     for name, env_id in IDS.items():
         cls = {"forward": ForwardEnv, "waypoints": WaypointsEnv}[name]
@@ -51,7 +51,7 @@ def test_a_config_of_another_task_is_refused():
 
 
 def test_random_waypoints_follow_the_reset_seed(cache_dir):
-    """Mutation caught: the episode keeping the constructor's generator (every seed would
+    """Aimed at: the episode keeping the constructor's generator (every seed would
     give the first sequence)."""
     config = load_config(CONFIG_DIR / "waypoints_random.toml", **{"robot.units": 3})
     env = WaypointsEnv(config=config, cache_dir=cache_dir)
