@@ -160,7 +160,7 @@ def test_a_scene_reaches_the_engine_through_the_seam(peg_task):
 
 
 def test_an_unknown_task_is_refused_listing_the_known():
-    with pytest.raises(ConfigError, match=r"^task.name: expected one of reach, got 'swim'"):
+    with pytest.raises(ConfigError, match=r"^task.name: expected one of reach, waypoints, forward, got 'swim'"):
         _config(**{"task.name": "swim"})
 
 
