@@ -160,7 +160,8 @@ def test_a_scene_reaches_the_engine_through_the_seam(peg_task):
 
 
 def test_an_unknown_task_is_refused_listing_the_known():
-    with pytest.raises(ConfigError, match=r"^task.name: expected one of reach, waypoints, forward, got 'swim'"):
+    known = "reach, waypoints, forward"
+    with pytest.raises(ConfigError, match=rf"^task.name: expected one of {known}, got 'swim'"):
         _config(**{"task.name": "swim"})
 
 
