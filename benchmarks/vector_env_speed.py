@@ -4,7 +4,7 @@
 
 Same run, same machine: the compiled :class:`training.envs.vector.ReachVectorEnv` at B
 envs, and Gymnasium's ``SyncVectorEnv`` of 8 single ``SnakeBullet/Reach-v0`` envs (the
-reference of issue 27), both under uniform random actions drawn before timing, both on
+a common RL baseline), both under uniform random actions drawn before timing, both on
 the cached backend with a warm cache.  Prints steps/s, the ratio and the load average
 (the machine is shared: a loaded core slows both).
 """

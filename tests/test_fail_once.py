@@ -38,7 +38,7 @@ ACTIONS, LIMIT = (-5, 5), 25
 #: Accepted by every parent-side config check; refused by the reduced engine alone.
 ENGINE_ONLY = '[physics]\nengine = "reduced"\nposition_gain = 0.5\n'
 REFUSAL = "servo gains (position_gain, velocity_gain): expected (1, 1) in the reduced engine"
-#: A refusal that must start a pool still comes within this (the target of issue 29).
+#: A refusal that must start a pool still comes within this.
 LIMIT_S = 10.0
 KILL_CHUNK = "SNAKE_BULLET_TEST_KILL_CHUNK"
 

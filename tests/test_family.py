@@ -1,5 +1,5 @@
 """(Each "Aimed at" names a mutation the test is meant to catch, not yet tried.)
-The task family of issue 27: the waypoints and forward tasks' rules, their configs'
+The task family: the waypoints and forward tasks' rules, their configs'
 refusals, and a learner trained on each (a kinematic fake backend: fast and exact)."""
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from __future__ import annotations
 ENVS: tuple[tuple[str, str, int], ...] = (
     ("SnakeBullet/Reach-v0", "training.envs.reach:ReachEnv", 400),
 )
-#: The task family of issue 27, the same columns: a task's cap is its config file's.
+#: The task family, the same columns: a task's cap is its config file's.
 TASK_ENVS: tuple[tuple[str, str, int], ...] = (
     ("SnakeBullet/Forward-v0", "training.envs.family:ForwardEnv", 100),
     ("SnakeBullet/Waypoints-v0", "training.envs.family:WaypointsEnv", 400),

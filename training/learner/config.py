@@ -139,7 +139,7 @@ class TaskConfig:
     goal_scaling: str = "fixed"
     reference_units: int = 9
     reference_goal: tuple[float, ...] = ()
-    # -- the task family (issue 27); ``None`` keeps them out of the TOML and the digest --
+    # -- the task family; ``None`` keeps them out of the TOML and the digest --
     #: ``waypoints``: a fixed sequence of (x, y) goals, each reached within ``goal_radius``.
     waypoints: tuple[tuple[float, float], ...] | None = None
     #: ``waypoints``: instead, this many random goals drawn from the episode's rng.

@@ -1,4 +1,4 @@
-"""The task family beyond the paper's reach (issue 27): :class:`WaypointsTask` and
+"""The task family beyond the paper's reach: :class:`WaypointsTask` and
 :class:`ForwardTask`.
 
 Both are pure (flat ground, rules that read only the head pose), so they run on cached
