@@ -3,8 +3,8 @@
     PYTHONPATH=$PWD python benchmarks/vector_env_speed.py [--units 9] [--envs 1024]
 
 Same run, same machine: the compiled :class:`training.envs.vector.ReachVectorEnv` at B
-envs, and Gymnasium's ``SyncVectorEnv`` of 8 single ``SnakeBullet/Reach-v0`` envs (the
-a common RL baseline), both under uniform random actions drawn before timing, both on
+envs, and Gymnasium's ``SyncVectorEnv`` of 8 single ``SnakeBullet/Reach-v0`` envs (a
+common RL baseline), both under uniform random actions drawn before timing, both on
 the cached backend with a warm cache.  Prints steps/s, the ratio and the load average
 (the machine is shared: a loaded core slows both).
 """
