@@ -12,8 +12,9 @@ limit).  The error of each rate is ``|d - L| / |L|`` (of the path), and the head
 ``|dyaw - L_yaw|`` in degrees.  Tables: median and max over the pairs per engine, N and
 rate, the median observed order, and the CPU time per primitive.
 
-This is "dt-converged" (docs/physics.md#dt-converged): the limit of the engine's own
-formulation as dt -> 0, not agreement with another engine or with PyBullet's 960 Hz.
+This is "dt-converged": the limit of the engine's own formulation as dt -> 0, not
+agreement with another engine or with PyBullet's 960 Hz
+(docs/physics.md#dt-converged-each-engine-against-its-own-limit-in-dt).
 
     PYTHONPATH=$PWD python benchmarks/dt_series.py --engines reduced,mujoco --units 9,15,21
     PYTHONPATH=$PWD python benchmarks/dt_series.py --engines pybullet --units 9 --json out.json
