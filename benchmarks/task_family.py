@@ -213,6 +213,7 @@ def waypoint_runs(args: argparse.Namespace, runs: Path, cache: str) -> list[dict
                             episodes,
                             EVAL_SEED,
                             cache_dir=cache,
+                            record=True,
                         )
                         out[evaluated] = ev
                     return out
@@ -363,6 +364,7 @@ def draw(args: argparse.Namespace, runs: Path) -> None:
 
     figures = Path(args.figures)
     if "forward" in args.parts and 9 in args.units:
+        # The "goal" disc of the figure marks the direction, 1 m along −x (no goal).
         r = json.loads((runs / "forward-N9-paper-s0.json").read_text(encoding="utf-8"))
         path = figures / "task_family_forward_N9_seed0.png"
         plots.locomotion(
@@ -372,10 +374,57 @@ def draw(args: argparse.Namespace, runs: Path) -> None:
             0.2,
             0.5,
             path,
-            f"Forward (along −x), N=9, p={PAST}, seed 0: greedy, "
-            f"{r['speed_bl_per_step']:.4f} body lengths/step",
+            f"Forward (−x), N=9, seed 0: {r['speed_bl_per_step']:.4f} BL/step",
         )
         print(f"figure: {path}", file=sys.stderr)
+    if "waypoints" in args.parts:
+        path = figures / "task_family_waypoints_seed0.png"
+        waypoint_figure(runs, path)
+        print(f"figure: {path}", file=sys.stderr)
+
+
+def waypoint_figure(runs: Path, path: Path) -> None:
+    """Greedy head paths of seed 0's tables: each trained policy on the square and on the
+    first random sequence, with the waypoints (discs of the goal radius, 0.5 m)."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    from snake_bullet.poses import body_points
+    from snake_bullet.storage import atomic_write_bytes
+
+    fig = Figure(figsize=(11, 9), dpi=80)
+    axes = fig.subplots(2, 2)
+    for i, trained in enumerate(("square", "random")):
+        r = json.loads((runs / f"waypoints-{trained}-s0.json").read_text(encoding="utf-8"))
+        for j, evaluated in enumerate(("square", "random")):
+            ax, ep = axes[i][j], r[evaluated][0]
+            for k, (x, y) in enumerate(ep["targets"]):
+                ax.add_patch(Circle((x, y), 0.5, color="tab:green", alpha=0.25))
+                ax.annotate(str(k + 1), (x, y), ha="center", va="center")
+            xs, ys = [p[0] for p in ep["poses"]], [p[1] for p in ep["poses"]]
+            ax.plot(xs, ys, "-", color="tab:blue", lw=1, label="head")
+            pts = body_points(ep["poses"][-1], ep["shapes"][-1], 0.2)
+            ax.plot(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                "-o",
+                ms=2,
+                color="k",
+                label="last body shape",
+            )
+            ax.set_aspect("equal")
+            ax.set_title(
+                f"trained on {trained}, on {evaluated}: {ep['reached']} of "
+                f"{ep['waypoints']} reached, {ep['outcome']} at step {ep['steps']}",
+                fontsize=9,
+            )
+            ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def run(args: argparse.Namespace) -> int:

@@ -130,12 +130,14 @@ def waypoint_episodes(
     episodes: int,
     seed: int,
     cache_dir: str | None = None,
+    record: bool = False,
 ) -> list[dict[str, Any]]:
     """``episodes`` greedy episodes of ``policy`` on ``config``'s waypoints task (a fixed
     sequence is the same every episode; random ones are drawn from ``seed``'s stream).
 
     Each row: the waypoints in the sequence, those reached, the steps, the step at which
-    the last one reached was reached (0 if none), and the outcome."""
+    the last one reached was reached (0 if none), and the outcome; with ``record``, also
+    the sequence (``targets``) and the head poses and body shapes of every step."""
     _require(config, "waypoints")
     rng = np.random.default_rng(seed)
     rows = []
@@ -145,23 +147,27 @@ def waypoint_episodes(
             state = task.reset()
             assert isinstance(task.task, WaypointsTask)
             last, outcome = 0, TIMEOUT
+            poses, shapes = [task.pose], [task.angles]
             while True:
                 result = task.step(policy(state))
+                poses.append(task.pose)
+                shapes.append(task.angles)
                 if result.terms.get("goal", 0.0) > 0:
                     last = task.steps
                 if result.outcome is not None:
                     outcome = result.outcome
                     break
                 state = task.state()
-            rows.append(
-                {
-                    "waypoints": len(task.task.targets),
-                    "reached": task.task.reached,
-                    "steps": task.steps,
-                    "steps_to_last": last,
-                    "outcome": OUTCOMES[outcome],
-                }
-            )
+            row: dict[str, Any] = {
+                "waypoints": len(task.task.targets),
+                "reached": task.task.reached,
+                "steps": task.steps,
+                "steps_to_last": last,
+                "outcome": OUTCOMES[outcome],
+            }
+            if record:
+                row.update(targets=list(task.task.targets), poses=poses, shapes=shapes)
+            rows.append(row)
     return rows
 
 
