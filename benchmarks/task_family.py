@@ -1,6 +1,9 @@
 """The task-family study: Forward speeds and Waypoints reached, learner against baselines.
 
-    nice -n 10 python benchmarks/task_family.py --out runs/task_family
+    nice -n 10 python benchmarks/task_family.py --out runs/task_family --figures docs/figures
+
+(docs/results.md#the-task-family-forward-and-waypoints gives the two parallel
+``--parts`` commands it was run as, and their wall time.)
 
 Everything runs on cached primitives of ``--engine`` (default: the reduced engine, the
 exact planar model), the paper's learner (α = 0.5, γ = 0.9, T = 1, p = 8):
@@ -66,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--parts", type=_cli.name_list(PARTS, "parts"), default=list(PARTS))
     p.add_argument("--units", type=unit_counts, default=[5, 9, 15], help="Forward's N")
     p.add_argument("--seeds", type=seed_count, default=5, help="Forward learner seeds")
-    p.add_argument("--forward-trials", type=trial_count, default=3000)
+    p.add_argument("--forward-trials", type=trial_count, default=2000)
     p.add_argument("--random-trials", type=trial_count, default=100)
     p.add_argument("--amplitudes", type=int_range, default=[5, 10, 15, 20, 25])
     p.add_argument("--gains", type=float_list, default=[0.0, 0.2, 0.4])
