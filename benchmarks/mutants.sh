@@ -36,7 +36,7 @@ BUDGET_PY=${BUDGET_PY:-training/study/budget.py}
 
 # module path -> the test files that cover it (space-separated).
 declare -A TESTS=(
-    [training/learner/task.py]="tests/test_goal_radius_exact.py tests/test_trainer.py tests/test_env.py tests/test_metrics.py"
+    [training/learner/task.py]="tests/test_task_table.py tests/test_goal_radius_exact.py tests/test_trainer.py tests/test_env.py tests/test_metrics.py"
     [snake_bullet/sim/engines.py]="tests/test_engine_registry.py tests/test_engine_start.py tests/test_engine_seam.py tests/test_reduced.py tests/test_provenance.py"
     [snake_bullet/sim/body.py]="tests/test_engine_start.py tests/test_engine_registry.py tests/test_reduced.py tests/test_primitives.py"
     [$BUDGET_PY]="tests/test_budget.py tests/test_budget_edges.py"
@@ -110,7 +110,7 @@ EOF
     : >"$OUT/$name.survivors"
     grep "__mutmut_" "$OUT/$name.results" | grep -v ": killed$" | while read -r mutant status; do
         echo "## ${mutant%:} ($status)"
-        (cd "$work" && env -u PYTHONPATH mutmut show "${mutant%:}") || true
+        (cd "$work" && env -u PYTHONPATH mutmut show "${mutant%:}" </dev/null) || true
     done >>"$OUT/$name.survivors" 2>&1
     tail -n 1 "$OUT/summary.tsv"
     rm -rf "$NUMBA_DIR" "$work"

@@ -13,6 +13,7 @@ import pytest
 import toy_engine
 
 from snake_bullet.cache.cost import primitive_ms
+from snake_bullet.cache.fill import check_worker_start
 from snake_bullet.cache.memo import PrimitiveCache, simulation_sources
 from snake_bullet.errors import ConfigError
 from snake_bullet.rollout import rollout
@@ -54,6 +55,10 @@ def toy() -> Iterator[EngineRecord]:
         )
     )
     toy_engine.BUILT.clear()
+    # The parent's worker check is remembered per Body for the process: forget it, so a
+    # second run of these tests in one process (mutmut's stats, then clean, run) builds
+    # the toy world the training test counts.
+    check_worker_start.cache_clear()
     yield record
     unregister(TOY)
 
