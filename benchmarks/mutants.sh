@@ -111,7 +111,7 @@ EOF
     grep "__mutmut_" "$OUT/$name.results" | grep -v ": killed$" | while read -r mutant status; do
         echo "## ${mutant%:} ($status)"
         (cd "$work" && env -u PYTHONPATH mutmut show "${mutant%:}" </dev/null) || true
-    done >>"$OUT/$name.survivors" 2>&1
+    done >>"$OUT/$name.survivors" 2>&1 || true  # no survivor: the greps find nothing
     tail -n 1 "$OUT/summary.tsv"
     rm -rf "$NUMBA_DIR" "$work"
     NUMBA_DIR=""
