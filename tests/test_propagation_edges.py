@@ -42,12 +42,16 @@ from snake_bullet.propagation import (
             lambda: parse_action_string("+x-a+"),
             "action string: expected only '+' and '-' characters, got 'ax'",
         ),
+        (  # an X: mutmut's string mutant turns "+-" into "XX+-XX"
+            lambda: parse_action_string("+X-"),
+            "action string: expected only '+' and '-' characters, got 'X'",
+        ),
         (
             lambda: ShapeGraph((5, 0, 0), (-5, 5), 25).expand_all(max_nodes=3),
             "reachable shape count: expected at most 3, got 4",
         ),
     ],
-    ids=["empty-shape", "bent-past-limit", "three-actions", "too-long", "bad-chars", "cap"],
+    ids=["empty-shape", "bent-past-limit", "three-actions", "too-long", "bad-chars", "X", "cap"],
 )
 def test_each_refusal_is_its_exact_line(make, line):
     """Mutations killed: every message argument replaced, dropped or re-cased; from a bent
