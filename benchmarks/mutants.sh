@@ -37,8 +37,8 @@ BUDGET_PY=${BUDGET_PY:-training/study/budget.py}
 # module path -> the test files that cover it (space-separated).
 declare -A TESTS=(
     [training/learner/task.py]="tests/test_task_table.py tests/test_goal_radius_exact.py tests/test_trainer.py tests/test_env.py tests/test_metrics.py"
-    [snake_bullet/sim/engines.py]="tests/test_engine_registry.py tests/test_engine_start.py tests/test_engine_seam.py tests/test_reduced.py tests/test_provenance.py"
-    [snake_bullet/sim/body.py]="tests/test_engine_start.py tests/test_engine_registry.py tests/test_reduced.py tests/test_primitives.py"
+    [snake_bullet/sim/engines.py]="tests/test_engine_registry.py tests/test_engine_start.py tests/test_engine_seam.py tests/test_provenance.py"
+    [snake_bullet/sim/body.py]="tests/test_body_edges.py tests/test_engine_start.py tests/test_engine_registry.py"
     [$BUDGET_PY]="tests/test_budget.py tests/test_budget_edges.py"
     [snake_bullet/propagation.py]="tests/test_propagation_edges.py tests/test_propagation.py tests/test_markov.py tests/test_one_home.py"
     [snake_bullet/cache/store.py]="tests/test_primitives.py tests/test_cache_manage.py tests/test_reliability.py tests/test_fill.py"
@@ -70,6 +70,7 @@ SCRATCH=$(mktemp -d)
 NUMBA_DIR=""
 cleanup() { rm -rf "$SCRATCH" ${NUMBA_DIR:+"$NUMBA_DIR"}; }
 trap cleanup EXIT
+trap 'exit 130' INT TERM  # so that the EXIT trap removes the scratch copies
 unset DISPLAY
 
 for module in "${ORDER[@]}"; do
