@@ -164,3 +164,14 @@ def test_settle_columns_judge_from_five_windows_with_the_rules_own_criterion():
         "settled": "",
         "capped": 1,
     }
+
+
+def test_the_first_trial_counts():
+    """900 successes, then failures: exactly 90% of the first 1,000 trials, so t90 is
+    1,000.  Mutation killed: ``_seen = 0`` as ``1`` (the first trial dropped, 899)."""
+    watch = BudgetRule("plateau", MIN).watch()
+    assert not watch.settled([S] * 900 + [F] * 100)
+    assert watch.t90 == 1000
+    solo = BudgetRule("plateau", MIN).watch()
+    assert not solo.settled([S] * 900 + [F] * 99)
+    assert solo.t90 is None
