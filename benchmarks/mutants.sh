@@ -37,7 +37,7 @@ BUDGET_PY=${BUDGET_PY:-training/study/budget.py}
 # module path -> the test files that cover it (space-separated).
 declare -A TESTS=(
     [training/learner/task.py]="tests/test_task_table.py tests/test_goal_radius_exact.py tests/test_trainer.py tests/test_env.py tests/test_metrics.py"
-    [snake_bullet/sim/engines.py]="tests/test_engine_registry.py tests/test_engine_start.py tests/test_engine_seam.py tests/test_provenance.py"
+    [snake_bullet/sim/engines.py]="tests/test_engine_seam_edges.py tests/test_engine_registry.py tests/test_engine_start.py tests/test_engine_seam.py tests/test_provenance.py"
     [snake_bullet/sim/body.py]="tests/test_body_edges.py tests/test_engine_start.py tests/test_engine_registry.py"
     [$BUDGET_PY]="tests/test_budget.py tests/test_budget_edges.py"
     [snake_bullet/propagation.py]="tests/test_propagation_edges.py tests/test_propagation.py tests/test_markov.py tests/test_one_home.py"
