@@ -109,7 +109,7 @@ rest = " ".join(f"{k}={v}" for k, v in sorted(counts.items()) if k != "killed")
 print(f"{module}\t{killed}/{total}\t{pct}%\t{rest}\t{secs}s\trc={rc}\tload {load0}->{load1}")
 EOF
     : >"$OUT/$name.survivors"
-    grep "__mutmut_" "$OUT/$name.results" | grep -v ": killed$" | while read -r mutant status; do
+    grep "__mutmut_" "$OUT/$name.results" | grep -v ": killed$\|: not checked$" | while read -r mutant status; do
         echo "## ${mutant%:} ($status)"
         (cd "$work" && env -u PYTHONPATH mutmut show "${mutant%:}" </dev/null) || true
     done >>"$OUT/$name.survivors" 2>&1 || true  # no survivor: the greps find nothing
