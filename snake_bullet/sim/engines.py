@@ -11,6 +11,7 @@ same way (``tests/test_engine_registry.py``).
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 from collections.abc import Callable, Sequence
@@ -194,14 +195,16 @@ def make_world(
 
 def _constructor(module: str, name: str) -> WorldFactory:
     """A factory calling ``module.name(units, spec, physics, pose, shape_deg)``."""
+    return functools.partial(_construct, module, name)
 
-    def factory(
-        body: Body, scene: Scene, pose: Pose, shape_deg: Sequence[float] | None
-    ) -> SnakeWorld:
-        world_class = getattr(importlib.import_module(module), name)
-        return world_class(body.units, body.spec, body.physics, pose, shape_deg)
 
-    return factory
+def _construct(
+    module: str, name: str, body: Body, scene: Scene, pose: Pose, shape_deg: Sequence[float] | None
+) -> SnakeWorld:
+    """:func:`_constructor`'s call, at module level so that it runs (and a mutation tool
+    reaches it) when a world is built, not when the records are registered at import."""
+    world_class = getattr(importlib.import_module(module), name)
+    return world_class(body.units, body.spec, body.physics, pose, shape_deg)
 
 
 # -- the cost models (ms per primitive at 240 Hz, scaled with the rate) ----------------
