@@ -14,11 +14,13 @@ magnitude below what a lost pose or shape would give (centimetres, degrees).
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 
 import pytest
 
+from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.engines import ENGINES, make_world
@@ -57,3 +59,17 @@ def test_an_engine_starts_in_the_pose_and_shape_it_was_given(engine):
     assert abs(yaw - POSE[2]) <= heading
     assert len(angles) == len(SHAPE)
     assert all(abs(a - s) <= joint for a, s in zip(angles, SHAPE, strict=True))
+
+
+@pytest.mark.parametrize("engine", _engines())
+def test_an_engine_is_built_with_the_bodys_own_unit_and_physics(engine):
+    """A heavier unit and a slower settle than the defaults reach the world as given.
+    Mutations caught: the factory passing None for the spec or the physics (the world
+    then takes the defaults)."""
+    if engine == "mujoco" and importlib.util.find_spec("mujoco") is None:
+        pytest.skip("the mujoco extra is not installed")
+    spec = dataclasses.replace(UnitSpec(), mass=0.75)
+    physics = PhysicsConfig(engine=engine, settle_duration=0.2)
+    body = Body(units=2, spec=spec, physics=physics)
+    with make_world(body) as world:
+        assert (world.units, world.spec, world.physics) == (2, spec, physics)
