@@ -31,8 +31,8 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 OUT=${MUTANTS_OUT:-$ROOT/runs/mutants}
 # Wall-clock limit (s) per module's mutmut run.
 TIMEOUT=${MUTANTS_TIMEOUT:-3600}
-# The budget rule may move (training/study/sweep/budget.py).
-BUDGET_PY=${BUDGET_PY:-training/study/budget.py}
+# The budget rule (overridable: BUDGET_PY=...).
+BUDGET_PY=${BUDGET_PY:-training/study/sweep/budget.py}
 
 # module path -> the test files that cover it (space-separated).
 declare -A TESTS=(

@@ -1,4 +1,4 @@
-"""The budget rule at its edges (training/study/budget.py): every refusal's exact line, every
+"""The budget rule at its edges (training/study/sweep/budget.py): every refusal's exact line, every
 bound accepted where it is stated, the plateau criterion at the trial where it first holds,
 and PlateauWatch's running count across its growth.  Written for the survivors of
 ``benchmarks/mutants.sh`` on the module (docs/reliability.md#mutation-testing): each test
@@ -11,7 +11,7 @@ import pytest
 
 from snake_bullet.errors import ConfigError
 from training.learner.task import SUCCESS, TIMEOUT
-from training.study.budget import WINDOW, BudgetRule, settle_columns
+from training.study.sweep.budget import WINDOW, BudgetRule, settle_columns
 
 S, F = SUCCESS, TIMEOUT
 MIN = 5 * WINDOW  # the least min_trials the rule accepts (5,000)
