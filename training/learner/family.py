@@ -30,6 +30,7 @@ from training.learner.config import TrainConfig
 from training.learner.encoding import goal_observation
 from training.learner.task import (
     PENALTY_DIRECTION,
+    PENALTY_JOINT,
     SUCCESS,
     StepResult,
     joint_blocked,
@@ -107,6 +108,13 @@ class WaypointsTask:
             return StepResult(task.penalty_direction, PENALTY_DIRECTION, terms)
         return StepResult(0.0, None, dict(_NO_TERMS))
 
+    def reached_in(self, outcome: int | None, ret: float) -> int:
+        """How many waypoints a finished trial reached, read back from its return (every
+        waypoint pays ``reward_goal``; a penalty, where it ended on one, is the rest)."""
+        task = self.config
+        penalty = {PENALTY_JOINT: task.penalty_joint, PENALTY_DIRECTION: task.penalty_direction}
+        return round((ret - penalty.get(outcome, 0.0)) / task.reward_goal)  # type: ignore[arg-type]
+
     def blocked(self) -> StepResult:
         return joint_blocked(self.config)
 
@@ -156,6 +164,13 @@ class ForwardTask:
         progress = (after[0] - before[0]) * ux + (after[1] - before[1]) * uy
         reward = self.scale * progress
         return StepResult(reward, None, {**_NO_TERMS, "forward": reward})
+
+    def progress_in(self, outcome: int | None, ret: float) -> float:
+        """The head's progress (m) along the direction in a finished trial, read back from
+        its return (the rewards telescope; a joint penalty, where it ended on one, is the
+        rest)."""
+        penalty = self.config.penalty_joint if outcome == PENALTY_JOINT else 0.0
+        return (ret - penalty) / self.scale
 
     def blocked(self) -> StepResult:
         return joint_blocked(self.config)

@@ -25,7 +25,7 @@ from training.learner.assembly import Assembly, assemble
 from training.learner.config import TrainConfig
 from training.learner.family import ForwardTask, WaypointsTask, forward_unit
 from training.learner.metrics import History, tail_length
-from training.learner.task import OUTCOMES, PENALTY_DIRECTION, PENALTY_JOINT, SUCCESS, TIMEOUT
+from training.learner.task import OUTCOMES, SUCCESS, TIMEOUT
 from training.learners.gait import DesignedGait, GaitParams
 
 #: A greedy policy: the action for an encoder state index.
@@ -113,14 +113,13 @@ def forward_tail(history: History, config: TrainConfig, fraction: float = 0.1) -
     head progress (its return less a joint penalty, over ``forward_reward_per_m``) over
     its steps."""
     _require(config, "forward")
-    scale = ForwardTask(config).scale
+    task = ForwardTask(config)
     n = tail_length(len(history), fraction)
     speeds = []
     for outcome, steps, ret in zip(
         history.outcome[-n:], history.steps[-n:], history.returns[-n:], strict=True
     ):
-        penalty = config.task.penalty_joint if outcome == PENALTY_JOINT else 0.0
-        speeds.append((ret - penalty) / scale / steps)
+        speeds.append(task.progress_in(outcome, ret) / steps)
     return float(np.mean(speeds)) / body_length(config)
 
 
@@ -185,13 +184,13 @@ def waypoint_tail(history: History, config: TrainConfig) -> dict[str, float]:
     _require(config, "waypoints")
     task = config.task
     count = len(task.waypoints) if task.waypoints is not None else (task.waypoint_count or 0)
-    penalties = {PENALTY_JOINT: task.penalty_joint, PENALTY_DIRECTION: task.penalty_direction}
+    rules = WaypointsTask(config)
     n = tail_length(len(history))
     reached, success_steps = [], []
     for outcome, steps, ret in zip(
         history.outcome[-n:], history.steps[-n:], history.returns[-n:], strict=True
     ):
-        reached.append(round((ret - penalties.get(outcome, 0.0)) / task.reward_goal))
+        reached.append(rules.reached_in(outcome, ret))
         if outcome == SUCCESS:
             success_steps.append(steps)
     return {
