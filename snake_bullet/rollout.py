@@ -29,6 +29,7 @@ from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
+from snake_bullet.sim.scene import FLAT, Scene
 
 #: Head actions (degrees) of the paper: ``-`` is index 0, ``+`` index 1.
 ACTIONS: tuple[int, int] = (-5, 5)
@@ -98,8 +99,10 @@ def rollout(
     spec: UnitSpec | None = None,
     physics: PhysicsConfig | None = None,
     pose: Pose = (0.0, 0.0, 0.0),
+    scene: Scene = FLAT,
 ) -> dict[str, list[list[float]]]:
-    """Run ``actions`` (a ``+``/``-`` string) from a straight shape at ``pose``.
+    """Run ``actions`` (a ``+``/``-`` string) from a straight shape at ``pose``, on the
+    ground of ``scene`` (pegs need an engine with obstacles).
 
     Returns ``{"head": [[x, y, yaw], ...], "joints": [[deg, ...], ...]}`` with
     ``len(actions) + 1`` rows each: the settled initial state, then the state at
@@ -111,7 +114,7 @@ def rollout(
     # Deferred: bad input fails before pybullet loads.
     from snake_bullet.sim.engines import make_world
 
-    with make_world(body, pose=pose) as world:
+    with make_world(body, scene, pose=pose) as world:
         x, y, yaw = world.head_pose()
         head = [[x, y, yaw]]
         joints = [world.joint_angles_deg()]

@@ -111,11 +111,12 @@ def test_an_unknown_engine_is_one_line_listing_the_known_ones(capsys):
     assert err.count("\n") == 1 and "pybullet" in err and "reduced" in err
 
 
-@pytest.mark.parametrize("engine", ["pybullet", "reduced"])
+@pytest.mark.parametrize("engine", ["reduced"])
 def test_an_engine_without_obstacles_refuses_a_scene_by_its_record(engine):
     """Mutation: ``check_scene`` returning early for every engine fails this."""
     body = Body(units=3, physics=PhysicsConfig(engine=engine))
-    with pytest.raises(ConfigError, match=rf"engine '{engine}' has no contacts beyond"):
+    refusal = rf"engine '{engine}' has no contacts beyond.*use --engine pybullet or mujoco$"
+    with pytest.raises(ConfigError, match=refusal):
         make_world(body, Scene((Peg(2.0, 0.0, 0.05),)))
 
 

@@ -153,9 +153,11 @@ def test_a_task_that_is_not_pure_is_refused_on_the_cached_backend(peg_task, tmp_
 
 def test_a_scene_reaches_the_engine_through_the_seam(peg_task):
     """On the continuous backend the task's pegs go to the engine, which refuses them by
-    its capability record (no engine models obstacles yet)."""
-    config = _config(**{"task.name": peg_task, "backend": "continuous"})
-    with pytest.raises(ConfigError, match=r"engine 'pybullet' has no contacts beyond"):
+    its capability record when it has no obstacles (the reduced engine)."""
+    config = _config(
+        **{"task.name": peg_task, "backend": "continuous", "physics.engine": "reduced"}
+    )
+    with pytest.raises(ConfigError, match=r"engine 'reduced' has no contacts beyond"):
         assemble(config)
 
 

@@ -7,6 +7,16 @@ and pose queries.  It owns its ``BulletClient`` and closes it deterministically
 Pose convention: the head pose ``(x, y, yaw)`` is the centre of ``link_0`` and
 the direction the head points; with a straight shape the body trails behind
 the head along ``yaw + π``.
+
+Pegs (a :class:`~snake_bullet.sim.scene.Scene` that is not flat) are static cylinders
+(mass 0) rebuilt with the ground at every reset.  Their contact with a link is
+*frictionless* (the peg's lateral, spinning and rolling friction are 0, and Bullet
+multiplies the two bodies' coefficients): a peg pushes along the contact normal only.
+The ground friction is the explicit per-link law of :mod:`snake_bullet.sim.friction`,
+not a contact property, so no contact coefficient could stand for it; a frictionless
+peg is the usual idealisation of obstacle-aided locomotion, and the one law MuJoCo's
+condim-1 contact gives exactly, so the two engines model the same thing.  A flat scene
+adds no body and no call: its numbers are the ones without pegs.
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ from snake_bullet.sim.client import ClientOwner, connect_direct, pybullet, quiet
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.friction import make_friction
 from snake_bullet.sim.lifecycle import checked_reset, world_inputs
+from snake_bullet.sim.scene import FLAT, PEG_HEIGHT_M, Scene
 from snake_bullet.sim.trajectory import cosine_profile
 
 
@@ -42,8 +53,11 @@ class BulletWorld(ClientOwner):
         physics: PhysicsConfig | None = None,
         pose: Pose = (0.0, 0.0, 0.0),
         shape_deg: Sequence[float] | None = None,
+        *,
+        scene: Scene = FLAT,
     ) -> None:
         self.units, self.spec, self.physics = world_inputs(units, spec, physics)
+        self.scene = scene
         self._client = connect_direct()
         try:
             self._build()
@@ -82,6 +96,7 @@ class BulletWorld(ClientOwner):
             deterministicOverlappingPairs=1,
         )
         self.plane = client.createMultiBody(0, client.createCollisionShape(pybullet.GEOM_PLANE))
+        self.pegs = [self._peg(peg.x, peg.y, peg.radius) for peg in self.scene.pegs]
         with quiet_stdout():
             self.body = client.loadURDF(
                 str(self._urdf_path), [0.0, 0.0, self.spec.radius], flags=self._load_flags
@@ -98,6 +113,18 @@ class BulletWorld(ClientOwner):
         self._friction.configure(client, self.body, self.plane, self.units + 1, masses)
         self._step = client.stepSimulation
         self._motor = client.setJointMotorControlArray
+
+    def _peg(self, x: float, y: float, radius: float) -> int:
+        """A static, frictionless vertical cylinder standing on the ground."""
+        client = self.client
+        shape = client.createCollisionShape(
+            pybullet.GEOM_CYLINDER, radius=radius, height=PEG_HEIGHT_M
+        )
+        peg = client.createMultiBody(0, shape, basePosition=(x, y, PEG_HEIGHT_M / 2))
+        client.changeDynamics(
+            peg, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0
+        )
+        return int(peg)
 
     _kind = "BulletWorld"
     #: Visual shapes never touch the dynamics (primitives are bit-identical with and

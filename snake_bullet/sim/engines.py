@@ -192,13 +192,17 @@ def make_world(
     return engine_record(engine).factory(body, scene, pose, shape_deg)
 
 
-def _constructor(module: str, name: str) -> WorldFactory:
-    """A factory calling ``module.name(units, spec, physics, pose, shape_deg)``."""
+def _constructor(module: str, name: str, *, scene: bool = False) -> WorldFactory:
+    """A factory calling ``module.name(units, spec, physics, pose, shape_deg)``, and
+    ``scene=scene`` when the world builds scenes (an engine without obstacles never gets
+    a scene that is not flat: :func:`check_scene` refused it first)."""
 
     def factory(
-        body: Body, scene: Scene, pose: Pose, shape_deg: Sequence[float] | None
+        body: Body, scene_: Scene, pose: Pose, shape_deg: Sequence[float] | None
     ) -> SnakeWorld:
         world_class = getattr(importlib.import_module(module), name)
+        if scene:
+            return world_class(body.units, body.spec, body.physics, pose, shape_deg, scene=scene_)
         return world_class(body.units, body.spec, body.physics, pose, shape_deg)
 
     return factory
@@ -239,8 +243,8 @@ register(
         install_hint="pip install pybullet",
         summary="Bullet's multibody solver, the design card's engine",
         cost_ms=_bullet_ms,
-        capabilities=Capabilities(friction_laws=ALL_FRICTION, torque_cap=True),
-        factory=_constructor("snake_bullet.sim.bullet_world", "BulletWorld"),
+        capabilities=Capabilities(friction_laws=ALL_FRICTION, obstacles=True, torque_cap=True),
+        factory=_constructor("snake_bullet.sim.bullet_world", "BulletWorld", scene=True),
         drift_hint="physics.solver_iterations(_per_unit)",
         check_body=_bullet_iterations,
     )
@@ -253,8 +257,8 @@ register(
         install_hint="pip install 'snake-bullet[mujoco]'",
         summary="an independent formulation (the mujoco extra)",
         cost_ms=linear_cost(1.0, 0.2),
-        capabilities=Capabilities(friction_laws=("coulomb",)),
-        factory=_constructor("snake_bullet.sim.mujoco_world", "MujocoWorld"),
+        capabilities=Capabilities(friction_laws=("coulomb",), obstacles=True),
+        factory=_constructor("snake_bullet.sim.mujoco_world", "MujocoWorld", scene=True),
     )
 )
 register(

@@ -45,6 +45,15 @@ against ``BulletWorld``; see RESULTS.md):
   hinge about its COM and disables contacts (the snake is flat by construction);
   ``root="free"`` gives it a free joint at its COM and frictionless (condim 1) cylinder
   contacts with a ground plane, links never colliding with each other.
+* **Pegs** (a :class:`~snake_bullet.sim.scene.Scene` that is not flat): static cylinder
+  geoms of the world body, colliding with the links only (contype/conaffinity), through
+  frictionless condim-1 contacts, as ``BulletWorld``'s frictionless pegs (the reason is
+  in its module docstring).  Their contact time constant is 2 dt (MuJoCo's stiffest
+  stable choice) rather than the default 0.02 s, to keep the penetration near Bullet's.
+  The planar root then turns contacts on (links–pegs only) and its default integrator
+  is ``discrete``, whose constraint solve sees the stiff servo (under ``Euler`` the
+  contact would push as if the joints were free).  A flat scene generates the MJCF of
+  before, character for character.
 
 Speed: the per-substep work (servo command, friction, damping) is one numba kernel, and
 the substep loop runs in numba too, calling ``mj_step1``/``mj_step2`` of the very
@@ -75,6 +84,7 @@ from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.config import PhysicsConfig
 from snake_bullet.sim.inertia import BULLET_DAMPING, link_inertia
 from snake_bullet.sim.lifecycle import ClosesOnExit, checked_reset, world_inputs
+from snake_bullet.sim.scene import FLAT, PEG_HEIGHT_M, Scene
 from snake_bullet.sim.trajectory import cosine_profile
 
 #: Servo velocity gain (N·m·s/rad).  kv·dt ≫ any joint's effective inertia, so the joint
@@ -103,6 +113,7 @@ def mjcf_text(
     inertia: str = "bullet",
     kv: float | None = None,
     integrator: str = "discrete",
+    scene: Scene = FLAT,
 ) -> str:
     """MJCF of the N-unit snake, generated from the same ``UnitSpec`` as the URDF.
 
@@ -140,10 +151,17 @@ def mjcf_text(
         # autoreset off: MuJoCo's diagnostic qacc is the *explicit* M⁻¹f, which holds the
         # stiff servo's kv·Δv; the implicit update that is integrated is well scaled.
         '    <flag contact="disable" constraint="disable" autoreset="disable"/>'
-        if root == "planar"
+        if root == "planar" and scene.flat
         else '    <flag autoreset="disable"/>',
         "  </option>",
         "  <worldbody>",
+    ]
+    # Pegs collide with the links (contype 2) only; the ground (contype 1) never meets them.
+    lines += [
+        f'    <geom name="peg_{i}" type="cylinder" pos="{f(peg.x)} {f(peg.y)} '
+        f'{f(PEG_HEIGHT_M / 2)}" size="{f(peg.radius)} {f(PEG_HEIGHT_M / 2)}" condim="1" '
+        f'contype="0" conaffinity="2" priority="1" solref="{f(2 * physics.dt)} 1"/>'
+        for i, peg in enumerate(scene.pegs)
     ]
     if root == "free":
         lines.append(
@@ -308,8 +326,10 @@ class MujocoWorld(ClosesOnExit):
         damping: float = BULLET_DAMPING,
         kv: float | None = None,
         integrator: str | None = None,
+        scene: Scene = FLAT,
     ) -> None:
         self.units, self.spec, self.physics = world_inputs(units, spec, physics)
+        self.scene = scene
         p = self.physics
         if p.friction != "coulomb":
             raise ConfigError(
@@ -328,9 +348,11 @@ class MujocoWorld(ClosesOnExit):
         if not (isinstance(damping, int | float) and math.isfinite(damping) and damping >= 0):
             raise ConfigError(expected("damping", "a finite number >= 0", damping))
         if integrator is None:
-            integrator = "Euler" if root == "planar" else "discrete"
-        if root == "free" and integrator != "discrete":
-            raise ConfigError(expected("integrator", "'discrete' with the free root", integrator))
+            integrator = "Euler" if root == "planar" and scene.flat else "discrete"
+        if (root == "free" or not scene.flat) and integrator != "discrete":
+            raise ConfigError(
+                expected("integrator", "'discrete' with the free root or pegs", integrator)
+            )
         self.root, self.substep_loop = root, substep_loop
         if integrator not in MUJOCO_INTEGRATORS:
             raise ConfigError(expected("integrator", f"one of {MUJOCO_INTEGRATORS}", integrator))
@@ -338,7 +360,7 @@ class MujocoWorld(ClosesOnExit):
         self._kv = float(DEFAULT_KV[integrator] if kv is None else kv)
         self._closed = False
         self.model = mujoco.MjModel.from_xml_string(
-            mjcf_text(self.spec, self.units, p, root, inertia, self._kv, self._integrator)
+            mjcf_text(self.spec, self.units, p, root, inertia, self._kv, self._integrator, scene)
         )
         self.data = mujoco.MjData(self.model)
         self._build(inertia, lagged_frames, float(damping))

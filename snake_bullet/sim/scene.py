@@ -16,6 +16,8 @@ from snake_bullet.errors import ConfigError, expected
 
 #: Most pegs one scene may hold: each is a collision body the engine tests every substep.
 MAX_PEGS = 256
+#: Height of every peg (m): far above a link's diameter, so a link can only meet its side.
+PEG_HEIGHT_M = 0.2
 
 
 @dataclass(frozen=True)
