@@ -26,7 +26,11 @@ def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 def test_each_task_is_registered_with_its_config_cap():
     """Aimed at: Forward-v0 registered with Reach's 400-step cap."""
-    assert {e[0]: e[2] for e in TASK_ENVS} == {IDS["forward"]: 100, IDS["waypoints"]: 400}
+    assert {e[0]: e[2] for e in TASK_ENVS} == {
+        IDS["forward"]: 100,
+        IDS["waypoints"]: 400,
+        "SnakeBullet/Pegs-v0": 400,
+    }
     for name, env_id in IDS.items():
         cls = {"forward": ForwardEnv, "waypoints": WaypointsEnv}[name]
         assert gymnasium.spec(env_id).max_episode_steps == cls.default_config().task.max_steps

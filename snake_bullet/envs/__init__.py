@@ -1,5 +1,5 @@
 """Gymnasium registration: the paper's goal-reaching task as ``SnakeBullet/Reach-v0``,
-and the task family (``Forward-v0``, ``Waypoints-v0``).
+and the task family (``Forward-v0``, ``Waypoints-v0``, ``Pegs-v0``).
 
 Registration is one table per group, swimmer_v5 style: the time limit lives in it
 (``max_episode_steps``, each task's step cap), not in the env.
@@ -28,8 +28,9 @@ ENVS: tuple[tuple[str, str, int], ...] = (
 TASK_ENVS: tuple[tuple[str, str, int], ...] = (
     ("SnakeBullet/Forward-v0", "training.envs.family:ForwardEnv", 100),
     ("SnakeBullet/Waypoints-v0", "training.envs.family:WaypointsEnv", 400),
+    ("SnakeBullet/Pegs-v0", "training.envs.family:PegsEnv", 400),
 )
-#: The batched vector env of every id above (all their tasks are pure).
+#: The batched vector env of every pure task's id (Pegs-v0's task is not pure: none).
 VECTOR_ENTRY_POINTS: dict[str, str] = {
     "SnakeBullet/Reach-v0": "training.envs.vector:ReachVectorEnv",
     "SnakeBullet/Forward-v0": "training.envs.vector:ForwardVectorEnv",

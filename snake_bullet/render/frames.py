@@ -53,6 +53,8 @@ MAX_FRAMES = 120
 #: would ask TinyRenderer for exabytes.
 MAX_FRAME_SIDE = 4096
 
+#: The pegs of a peg field: dark grey, so the body stays readable in front of them.
+PEG_RGBA = (0.3, 0.3, 0.32, 1.0)
 GOAL_RGBA = (0.2, 0.75, 0.3, 1.0)
 TRAIL_RGBA = (0.95, 0.75, 0.2, 1.0)
 GROUND_RGBA = (0.93, 0.93, 0.9, 1.0)
@@ -203,6 +205,19 @@ class SceneRenderer(ClientOwner):
             with quiet_stdout():
                 self.body = client.loadURDF(str(path), [0.0, 0.0, self.spec.radius])
         self._joints = list(range(client.getNumJoints(self.body)))
+
+    def add_pegs(self, pegs: Sequence[tuple[float, float, float]]) -> None:
+        """Draw static pegs, ``(x, y, radius)`` each, at the simulated height."""
+        from snake_bullet.sim.scene import PEG_HEIGHT_M
+
+        for x, y, radius in pegs:
+            self._visual_body(
+                (x, y, PEG_HEIGHT_M / 2),
+                shapeType=self._pb.GEOM_CYLINDER,
+                radius=radius,
+                length=PEG_HEIGHT_M,
+                rgbaColor=PEG_RGBA,
+            )
 
     # -- posing -------------------------------------------------------------------------
     def set_pose(self, head_pose: Sequence[float], angles_deg: Sequence[float]) -> None:

@@ -78,7 +78,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--task",
         type=task_name,
-        help="reach (the paper's), waypoints or forward; without --config its file in "
+        help="reach (the paper's), waypoints, forward or pegs; without --config its file in "
         "training/configs/ gives the defaults (docs/tasks.md)",
     )
     p.add_argument("--trials", type=trial_count, help="number of trials")

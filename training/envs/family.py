@@ -1,5 +1,5 @@
-"""``SnakeBullet/Forward-v0`` and ``SnakeBullet/Waypoints-v0``: the task family as
-Gymnasium envs.
+"""``SnakeBullet/Forward-v0``, ``SnakeBullet/Waypoints-v0`` and ``SnakeBullet/Pegs-v0``:
+the task family as Gymnasium envs.
 
 One env over any task: :class:`~training.envs.reach.ReachEnv` steps whatever task its
 config names through :class:`~training.learner.assembly.Episode`, so each env here is
@@ -9,6 +9,8 @@ docstring and drawing.  Spaces, arguments, rendering and ``info`` modes are Reac
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from training.envs.reach import ReachEnv
 from training.learner.config import CONFIG_DIR, TrainConfig, load_config
@@ -84,4 +86,36 @@ class WaypointsEnv(ReachEnv):
         return None, [(x - reach, y - reach), (x + reach, y + reach)]
 
 
-__all__ = ["ForwardEnv", "WaypointsEnv"]
+class PegsEnv(ReachEnv):
+    """The paper's goal reaching among static pegs, simulated continuously.
+
+    ## Observation Space, Rewards, Episode End
+    Reach-v0's: the goal (-3, 3), its disc, rewards and penalties; truncated at 400 steps.
+
+    ## Physics
+    ``backend="continuous"`` (``training/configs/pegs.toml``), on PyBullet by default
+    (``config`` with ``physics.engine = "mujoco"`` for MuJoCo); ``backend="cached"`` is
+    refused in one line: a step among pegs depends on where the body is.  The pegs are
+    frictionless static cylinders (docs/tasks.md#pegs); a step costs a simulated control
+    step (tens of ms on PyBullet).  ``rgb_array`` and ``human`` draw the pegs.
+    """
+
+    task_name = "pegs"
+
+    @classmethod
+    def default_config(cls) -> TrainConfig:
+        return load_config(CONFIG_DIR / "pegs.toml")
+
+    def _scene(self) -> Any:
+        fresh = self._renderer is None
+        renderer = super()._scene()
+        if fresh:
+            renderer.add_pegs(self.config.task.pegs or ())
+        return renderer
+
+    def _marks(self) -> tuple[tuple[float, float] | None, list[tuple[float, float]]]:
+        pegs = self.config.task.pegs or ()
+        return self.config.task.goal, [(x, y) for x, y, _ in pegs]
+
+
+__all__ = ["ForwardEnv", "PegsEnv", "WaypointsEnv"]

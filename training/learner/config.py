@@ -33,6 +33,7 @@ from snake_bullet.robot.generator import validate_units
 from snake_bullet.robot.unit import UnitSpec
 from snake_bullet.sim.body import Body
 from snake_bullet.sim.config import PhysicsConfig
+from training.learner.peg_field import check_clear_of_start, check_pegs
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 #: How the goal and the step cap follow the body length (``task.goal_scaling``).
@@ -152,6 +153,8 @@ class TaskConfig:
     direction: tuple[float, float] | None = None
     #: ``forward``: reward per metre of head progress along ``direction`` (default 100).
     forward_reward_per_m: float | None = None
+    #: ``pegs``: the peg field, ``[[x, y, radius], ...]`` (m); the goal is the paper's.
+    pegs: tuple[tuple[float, float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.goal_scaling not in GOAL_SCALINGS:
@@ -219,6 +222,7 @@ class TaskConfig:
         own = {
             "waypoints": ("waypoints", "waypoint_count", "waypoint_spacing_m", "waypoint_turn_deg"),
             "forward": ("direction", "forward_reward_per_m"),
+            "pegs": ("pegs",),
         }
         for task, keys in own.items():
             for key in keys:
@@ -228,6 +232,10 @@ class TaskConfig:
                     )
         if self.name == "waypoints":
             self._check_waypoints()
+        if self.name == "pegs":
+            if self.pegs is None:
+                raise ConfigError("task.pegs: set the peg field when task.name = 'pegs'")
+            object.__setattr__(self, "pegs", check_pegs(self.pegs, ARENA_HALF_WIDTH_M))
         if self.direction is not None:
             _sequence("task.direction", self.direction)
             if len(self.direction) != 2:
@@ -443,6 +451,9 @@ class TrainConfig:
         _ = self.start_shape  # validates the initial shape length
         self._check_joint_limit()
         self._check_state_index()
+        pegs = self.task.pegs
+        if pegs:
+            check_clear_of_start(pegs, self.robot.spec, self.task.start_pose, self.start_shape)
         if self.task.goal_scaling == "body":
             object.__setattr__(self, "task", _scaled_task(self.task, self.robot.units))
         self._check_goal()

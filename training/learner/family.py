@@ -1,5 +1,5 @@
-"""The task family beyond the paper's reach: :class:`WaypointsTask` and
-:class:`ForwardTask`.
+"""The task family beyond the paper's reach: :class:`WaypointsTask`,
+:class:`ForwardTask` and :class:`PegsTask`.
 
 Both are pure (flat ground, rules that read only the head pose), so they run on cached
 primitives, in the readable :class:`~training.learner.assembly.Episode` loop (the
@@ -15,6 +15,9 @@ compiled trial loop carries only the paper's rules).  Both feed the paper's enco
   it.  No goal, no direction penalty; the joint penalty is the paper's.  The state is
   the direction relative to the heading (the direction bins), the head angle and the
   past p actions; the distance slot is a constant 0 (one region).
+* Pegs: the paper's goal and rules among static pegs (``task.pegs``).  Not pure: a step
+  depends on where the body is among the pegs, not only on (shape, target), so it runs
+  on the continuous backend, on an engine with obstacles (PyBullet, MuJoCo).
 """
 
 from __future__ import annotations
@@ -28,9 +31,11 @@ from snake_bullet.poses import Pose
 from snake_bullet.sim.scene import FLAT
 from training.learner.config import TrainConfig
 from training.learner.encoding import goal_observation
+from training.learner.peg_field import scene_of
 from training.learner.task import (
     PENALTY_DIRECTION,
     SUCCESS,
+    ReachTask,
     StepResult,
     joint_blocked,
 )
@@ -159,3 +164,14 @@ class ForwardTask:
 
     def blocked(self) -> StepResult:
         return joint_blocked(self.config)
+
+
+class PegsTask(ReachTask):
+    """The paper's goal reaching among pegs: its rules, on a scene that is not flat."""
+
+    name = "pegs"
+    pure = False
+
+    def __init__(self, config: TrainConfig) -> None:
+        super().__init__(config.task)
+        self.scene = scene_of(config.task.pegs or ())

@@ -139,11 +139,18 @@ def _forward(config: TrainConfig) -> Task:
     return ForwardTask(config)
 
 
+def _pegs(config: TrainConfig) -> Task:
+    from training.learner.family import PegsTask
+
+    return PegsTask(config)
+
+
 #: Task name -> how to build it from a run's config (``task.name``, ``train --task``).
 TASKS: dict[str, Callable[[TrainConfig], Task]] = {
     "reach": lambda config: ReachTask(config.task),
     "waypoints": _waypoints,
     "forward": _forward,
+    "pegs": _pegs,
 }
 #: Tasks whose rules the compiled trial loop carries (tested bit for bit against the task).
 COMPILED_TASKS = ("reach",)
