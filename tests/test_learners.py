@@ -162,7 +162,7 @@ def test_a_scene_reaches_the_engine_through_the_seam(peg_task):
 
 
 def test_an_unknown_task_is_refused_listing_the_known():
-    known = "reach, waypoints, forward"
+    known = "reach, waypoints, forward, pegs"
     with pytest.raises(ConfigError, match=rf"^task.name: expected one of {known}, got 'swim'"):
         _config(**{"task.name": "swim"})
 
