@@ -80,6 +80,8 @@ CONTRADICTIONS = [
     ("gif-with-units", [*EVALUATE, "--units", "3", "--gif", "a.gif"],
      "error: --gif: only for the run's own greedy rollout"),
     ("gui-with-gif", [*EVALUATE, "--gui", "--gif", "a.gif"], "error: --gui: not with --gif"),
+    # --gui names its own exclusion first, before --json's (which names other modes).
+    ("gui-with-json", [*EVALUATE, "--gui", "--json"], "error: --gui: not with --json"),
     ("speed-0", [*EVALUATE, "--gui", "--speed", "0"], "--speed: expected a number > 0, got '0'"),
     ("speed-neg", [*EVALUATE, "--gui", "--speed", "-2"], "expected a number > 0, got '-2'"),
     ("speed-nan", [*EVALUATE, "--gui", "--speed", "nan"],

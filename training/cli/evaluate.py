@@ -82,7 +82,17 @@ MODE_ONLY = (
 
 def _check_modes(args: argparse.Namespace) -> None:
     """Refuse, before any work, an option the chosen mode would ignore (it used to be
-    silently dropped: ``--episodes 5`` without ``--stochastic`` ran one greedy trial)."""
+    silently dropped: ``--episodes 5`` without ``--stochastic`` ran one greedy trial).
+    ``--gui``'s own exclusions come first: they name the mode the user asked for."""
+    if args.gui:
+        for flag, given in (
+            ("--units", args.units is not None),
+            ("--stochastic", args.stochastic),
+            ("--gif", args.gif is not None),
+            ("--json", args.json),
+        ):
+            if given:
+                raise ConfigError(f"--gui: not with {flag} (it plays the run's own greedy rollout)")
     for flag, name, mode in MODE_ONLY:
         if getattr(args, name) is not None and not getattr(args, mode):
             raise ConfigError(f"{flag}: only with --{mode}")
@@ -115,14 +125,6 @@ def _run(args: argparse.Namespace) -> int:
 def _watch(args: argparse.Namespace) -> int:
     from training.run import watch
 
-    for flag, given in (
-        ("--units", args.units is not None),
-        ("--stochastic", args.stochastic),
-        ("--gif", args.gif is not None),
-        ("--json", args.json),
-    ):
-        if given:
-            raise ConfigError(f"--gui: not with {flag} (it plays the run's own greedy rollout)")
     greedy = watch(args.run, speed=args.speed, cache_dir=args.cache_dir, engine=args.engine)
     print(
         f"greedy policy: {greedy['outcome']} in {greedy['steps']} steps "
