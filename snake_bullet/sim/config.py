@@ -50,12 +50,6 @@ def require_positive(name: str, value: object) -> None:
         raise ConfigError(expected(name, "a finite number > 0", value))
 
 
-def _engines() -> dict[str, Any]:
-    from snake_bullet.sim.engines import ENGINES
-
-    return ENGINES
-
-
 @dataclass(frozen=True)
 class PhysicsConfig:
     """Everything that changes the motion of the snake for a given URDF."""
@@ -97,7 +91,7 @@ class PhysicsConfig:
     def __post_init__(self) -> None:
         # The engines are the seam's records (snake_bullet/sim/engines.py), which import
         # this module: looked up at validation time, so a registered engine is known here.
-        from snake_bullet.sim.engines import engine_record
+        from snake_bullet.sim.engines import ENGINES, engine_record
 
         if not isinstance(self.engine, str):
             raise ConfigError(expected("engine", "an engine name", self.engine))
@@ -107,7 +101,7 @@ class PhysicsConfig:
         laws = record.capabilities.friction_laws
         if self.friction not in laws:
             able = [
-                r.name for r in _engines().values() if self.friction in r.capabilities.friction_laws
+                r.name for r in ENGINES.values() if self.friction in r.capabilities.friction_laws
             ]
             raise ConfigError(
                 f"friction: engine {self.engine!r} models {' and '.join(map(repr, laws))} only, "
