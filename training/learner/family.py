@@ -33,6 +33,7 @@ from training.learner.config import TrainConfig
 from training.learner.encoding import goal_observation
 from training.learner.peg_field import scene_of
 from training.learner.task import (
+    NO_TERMS,
     PENALTY_DIRECTION,
     PENALTY_JOINT,
     SUCCESS,
@@ -40,8 +41,6 @@ from training.learner.task import (
     StepResult,
     joint_blocked,
 )
-
-_NO_TERMS = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
 
 
 def draw_waypoints(
@@ -103,15 +102,15 @@ class WaypointsTask:
         distance, direction = goal_observation(*after, self.target)
         if distance <= task.goal_radius:
             self.reached += 1
-            terms = {**_NO_TERMS, "goal": task.reward_goal}
+            terms = {**NO_TERMS, "goal": task.reward_goal}
             if self.reached == len(self.targets):
                 return StepResult(task.reward_goal, SUCCESS, terms)
             self.index += 1
             return StepResult(task.reward_goal, None, terms)
         if abs(direction) > task.direction_limit_deg:
-            terms = {**_NO_TERMS, "direction": task.penalty_direction}
+            terms = {**NO_TERMS, "direction": task.penalty_direction}
             return StepResult(task.penalty_direction, PENALTY_DIRECTION, terms)
-        return StepResult(0.0, None, dict(_NO_TERMS))
+        return StepResult(0.0, None, dict(NO_TERMS))
 
     def reached_in(self, outcome: int | None, ret: float) -> int:
         """How many waypoints a finished trial reached, read back from its return (every
@@ -168,7 +167,7 @@ class ForwardTask:
         ux, uy = self.unit
         progress = (after[0] - before[0]) * ux + (after[1] - before[1]) * uy
         reward = self.scale * progress
-        return StepResult(reward, None, {**_NO_TERMS, "forward": reward})
+        return StepResult(reward, None, {**NO_TERMS, "forward": reward})
 
     def progress_in(self, outcome: int | None, ret: float) -> float:
         """The head's progress (m) along the direction in a finished trial, read back from

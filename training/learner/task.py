@@ -75,23 +75,23 @@ class Task(Protocol):
 
 
 #: The reward terms of a step with nothing to report (the env's ``info`` carries all three).
-_NO_TERMS = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
+NO_TERMS = {"goal": 0.0, "direction": 0.0, "joint": 0.0}
 
 
 def joint_blocked(task: TaskConfig) -> StepResult:
     """The action would take a joint past ``task.joint_limit_deg``: penalised, no motion."""
-    return StepResult(task.penalty_joint, PENALTY_JOINT, {**_NO_TERMS, "joint": task.penalty_joint})
+    return StepResult(task.penalty_joint, PENALTY_JOINT, {**NO_TERMS, "joint": task.penalty_joint})
 
 
 def judge(task: TaskConfig, pose: Pose) -> StepResult:
     """The outcome of a move that ended at ``pose``: the goal, then the field of view."""
     distance, direction = goal_observation(*pose, task.goal)
     if distance <= task.goal_radius:
-        return StepResult(task.reward_goal, SUCCESS, {**_NO_TERMS, "goal": task.reward_goal})
+        return StepResult(task.reward_goal, SUCCESS, {**NO_TERMS, "goal": task.reward_goal})
     if abs(direction) > task.direction_limit_deg:
-        terms = {**_NO_TERMS, "direction": task.penalty_direction}
+        terms = {**NO_TERMS, "direction": task.penalty_direction}
         return StepResult(task.penalty_direction, PENALTY_DIRECTION, terms)
-    return StepResult(0.0, None, dict(_NO_TERMS))
+    return StepResult(0.0, None, dict(NO_TERMS))
 
 
 def timed_out(last: StepResult | None = None) -> StepResult:
@@ -99,7 +99,7 @@ def timed_out(last: StepResult | None = None) -> StepResult:
     last move (0 in the paper's task, where every nonzero reward ends the trial; a
     waypoint or a forward step on the last move keeps its reward)."""
     if last is None:
-        return StepResult(0.0, TIMEOUT, dict(_NO_TERMS))
+        return StepResult(0.0, TIMEOUT, dict(NO_TERMS))
     return StepResult(last.reward, TIMEOUT, last.terms)
 
 
