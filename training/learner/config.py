@@ -446,8 +446,7 @@ class TrainConfig:
         if self.task.name not in TASKS:
             raise ConfigError(expected("task.name", f"one of {', '.join(TASKS)}", self.task.name))
         object.__setattr__(self, "backend", canonical_backend(self.backend))
-        # The one Body of this config: validated here, once (the engine's own limits too).
-        object.__setattr__(self, "_body", Body(self.robot.spec, self.robot.units, self.physics))
+        _ = self.body  # the one Body of this config, validated here (engine limits too)
         _ = self.start_shape  # validates the initial shape length
         self._check_joint_limit()
         self._check_state_index()
@@ -458,10 +457,10 @@ class TrainConfig:
             object.__setattr__(self, "task", _scaled_task(self.task, self.robot.units))
         self._check_goal()
 
-    @property
+    @cached_property
     def body(self) -> Body:
         """The simulated body: the unit read once, N and the physics, validated once."""
-        return self._body  # type: ignore[attr-defined]
+        return Body(self.robot.spec, self.robot.units, self.physics)
 
     @cached_property
     def start_shape(self) -> tuple[int, ...]:
